@@ -1,0 +1,79 @@
+"""Drive an agent over a town's routes and print the CARLA metrics.
+
+python -m benchmark.drive --agent {expert,lane_keeper} --town Town05 --weather CloudyNoon
+    --routes all|0,3,7 --profile {ci,small,paper} --seed 0 --json OUT.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from benchmark.evaluate.closed_loop import drive_routes
+from benchmark.profiles import get_profile
+from benchmark.sim.env import road_map_of
+from benchmark.sim.expert import AGENTS
+from benchmark.sim.town import TownError, available_towns, unknown
+from benchmark.sim.weather import get_weather
+
+COLUMNS = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward", "km")
+
+
+def parse_routes(text: str, count: int) -> list[int]:
+    if text == "all":
+        return list(range(count))
+    try:
+        routes = [int(x) for x in text.split(",")]
+    except ValueError:
+        raise TownError(f"unknown routes {text!r}; use 'all' or comma-separated indices 0-{count - 1}") from None
+    bad = [r for r in routes if not 0 <= r < count]
+    if bad:
+        raise TownError(f"unknown route {bad[0]}; valid: all or 0-{count - 1}")
+    return routes
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmark.drive", description=__doc__.splitlines()[0])
+    ap.add_argument("--agent", default="expert")
+    ap.add_argument("--town", default="Town05")
+    ap.add_argument("--weather", default="CloudyNoon")
+    ap.add_argument("--routes", default="all")
+    ap.add_argument("--profile", default="small")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", default=None, help="write the results here")
+    args = ap.parse_args(argv)
+    try:
+        if args.agent not in AGENTS:
+            raise TownError(unknown("agent", args.agent, list(AGENTS)))
+        if args.town not in available_towns():
+            raise TownError(unknown("town", args.town, available_towns()))
+        get_weather(args.weather)
+        profile = get_profile(args.profile)
+        routes = parse_routes(args.routes, len(road_map_of(args.town).town.routes))
+    except TownError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"{args.agent} on {args.town} / {args.weather}, profile {profile.name}, seed {args.seed}")
+    print(f"{'route':>6} " + " ".join(f"{c:>18}" for c in COLUMNS) + "  termination")
+
+    def show(r: dict) -> None:
+        print(f"{r['route']:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
+              flush=True)
+
+    out = drive_routes(AGENTS[args.agent], args.town, args.weather, routes, args.seed, profile, show)
+    agg = out["aggregate"]
+    print(f"{'mean':>6} " + " ".join(f"{agg[c]:>18.3f}" for c in COLUMNS))
+    print("infractions:", {k: v for k, v in agg["infractions"].items() if v})
+    print("infractions per km (" + agg["per_km_convention"] + "):",
+          {k: round(v, 3) for k, v in agg["infractions_per_km"].items() if v})
+    out["settings"] = {"agent": args.agent, "town": args.town, "weather": args.weather, "routes": routes,
+                       "profile": profile.name, "seed": args.seed}
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=1, default=float)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

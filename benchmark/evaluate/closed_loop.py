@@ -1,0 +1,46 @@
+"""Closed-loop driving of one agent over a set of routes, with the CARLA metrics per route and
+aggregated. Agents are callables `agent(env) -> action`; privileged ones read `env.world`."""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import gymnasium as gym
+import numpy as np
+
+from benchmark import metrics
+from benchmark.profiles import Profile
+from benchmark.sim import ENV_ID
+
+Agent = Callable[[object], np.ndarray]
+
+
+def drive_route(make_agent: Callable[[], Agent], town: str, weather: str, route: int, seed: int,
+                profile: Profile) -> dict:
+    """Drive one route to its end and return its metrics (paper units) and infraction log."""
+    env = gym.make(ENV_ID, town=town, weather=weather, route=route, seed=seed, world=profile.world,
+                   max_route_length=profile.max_route_length).unwrapped
+    env.reset(seed=seed)
+    agent = make_agent()
+    start = time.perf_counter()
+    steps = 0
+    while True:
+        _, _, terminated, truncated, info = env.step(agent(env.world))
+        steps += 1
+        if terminated or truncated:
+            break
+    result = info["route"]
+    result.update(town=town, weather=weather, seed=seed, steps=steps,
+                  wall_seconds=round(time.perf_counter() - start, 3))
+    return result
+
+
+def drive_routes(make_agent: Callable[[], Agent], town: str, weather: str, routes: list[int], seed: int,
+                 profile: Profile, progress: Callable[[dict], None] | None = None) -> dict:
+    results = []
+    for route in routes:
+        results.append(drive_route(make_agent, town, weather, route, seed, profile))
+        if progress:
+            progress(results[-1])
+    return {"aggregate": metrics.aggregate(results), "routes": results}

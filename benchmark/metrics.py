@@ -1,0 +1,287 @@
+"""Driving metrics of MILE's closed-loop evaluation, rebuilt without CARLA.
+
+Scores follow the CARLA leaderboard 1.0 (driving_score = route_completion x
+infraction_penalty), collisions are de-duplicated as its CollisionTest does,
+episodes end on its termination rules (with MILE's 90 s blocked limit), and the
+per-step reward is Roach's, the one MILE reports.  Only numpy and the standard
+library are imported so scores can be recomputed from a JSON log anywhere.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+PENALTY: dict[str, float] = {
+    "collision_pedestrian": 0.50,
+    "collision_vehicle": 0.60,
+    "collision_static": 0.65,
+    "red_light": 0.70,
+    "stop_sign": 0.80,
+}
+"""CARLA leaderboard 1.0 multiplicative penalty per infraction."""
+
+INFRACTION_TYPES: tuple[str, ...] = tuple(PENALTY) + ("outside_lane", "route_deviation", "agent_blocked")
+"""Every logged event type; outside_lane acts on IP through the distance fraction,
+route_deviation and agent_blocked only end the episode."""
+
+BLOCKED_SECONDS = 90.0  # MILE's evaluation; the leaderboard uses 180 s.
+BLOCKED_SPEED = 0.1  # m/s
+DEVIATION_METRES = 30.0
+COMPLETION_FRACTION = 0.99
+COMPLETION_DISTANCE = 10.0  # m
+COLLISION_SAME_ACTOR_SECONDS = 5.0
+COLLISION_AREA_METRES = 3.0
+
+V_MAX = 6.0  # m/s, Roach's maximum desired speed
+VEHICLE_MARGIN = 8.0  # m
+VEHICLE_RANGE = 9.5  # m, vehicles farther than this are no hazard
+PEDESTRIAN_MARGIN = 6.0  # m
+LIGHT_MARGIN = 5.0  # m, red/yellow light or stop sign
+SLOWDOWN_METRES = 5.0  # m beyond the margin over which the target speed ramps to V_MAX
+
+
+@dataclass(frozen=True)
+class Infraction:
+    """One logged event; `actor` is the other actor's id for collisions."""
+
+    type: str
+    time: float
+    position: tuple[float, float]
+    actor: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.type not in INFRACTION_TYPES:
+            raise ValueError(f"unknown infraction type {self.type!r}; expected one of {INFRACTION_TYPES}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly form, the one `infraction_penalty` and `recompute` read back."""
+        return {
+            "type": self.type,
+            "time": round(float(self.time), 2),
+            "position": [round(float(self.position[0]), 2), round(float(self.position[1]), 2)],
+            "actor": self.actor,
+        }
+
+
+def _type_of(infraction: Infraction | Mapping[str, Any]) -> str:
+    return infraction.type if isinstance(infraction, Infraction) else str(infraction["type"])
+
+
+def infraction_penalty(
+    infractions: list[Infraction] | list[dict[str, Any]], outside_lane_fraction: float
+) -> float:
+    """Leaderboard IP in [0, 1]: product of coefficients times the in-lane distance fraction."""
+    penalty = 1.0
+    for infraction in infractions:
+        penalty *= PENALTY.get(_type_of(infraction), 1.0)
+    return penalty * (1.0 - float(np.clip(outside_lane_fraction, 0.0, 1.0)))
+
+
+def driving_score(route_completion: float, infraction_penalty: float) -> float:
+    """Leaderboard DS of one route; both arguments and the result are fractions in [0, 1]."""
+    return route_completion * infraction_penalty
+
+
+def _distance(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return math.hypot(a[0] - b[0], a[1] - b[1])
+
+
+class CollisionFilter:
+    """Counts a contact once, as CARLA leaderboard 1.0's CollisionTest does.
+
+    A physics engine reports one crash as many contacts; without this filter a
+    single scrape would multiply IP by 0.6 several times.
+    """
+
+    def __init__(self) -> None:
+        self.locations: list[tuple[float, float]] = []
+        self.last_actor: int | None = None
+        self.last_time = -math.inf
+
+    def update(self, ego_position: tuple[float, float], time: float | None = None) -> None:
+        """Forget collision locations the ego has left (call every tick).
+
+        With `time`, also forget the last actor once its 5 s window is over.
+        """
+        self.locations = [p for p in self.locations if _distance(p, ego_position) <= COLLISION_AREA_METRES]
+        if time is not None and time - self.last_time > COLLISION_SAME_ACTOR_SECONDS:
+            self.last_actor = None
+
+    def register(
+        self, actor: int | None, position: tuple[float, float], time: float, ego_position: tuple[float, float]
+    ) -> bool:
+        """True if this contact counts as a new collision.
+
+        `position` (the contact point) does not enter the decision: as in CARLA,
+        the area rule registers and tests the ego's own location.  `actor` None is a
+        static object, which never arms the same-actor rule.
+        """
+        self.update(ego_position, time)
+        if actor is not None and actor == self.last_actor:
+            return False
+        if any(_distance(p, ego_position) <= COLLISION_AREA_METRES for p in self.locations):
+            return False
+        self.locations.append((float(ego_position[0]), float(ego_position[1])))
+        self.last_time = time
+        self.last_actor = actor
+        return True
+
+
+class TerminationMonitor:
+    """Decides when a route episode ends, with the leaderboard's rules in its order."""
+
+    def __init__(self, route_length: float, timeout: float) -> None:
+        self.route_length = route_length
+        self.timeout = timeout
+        self.slow_since: float | None = None
+
+    def update(
+        self, time: float, speed: float, progress: float, distance_to_route: float, distance_to_end: float
+    ) -> str | None:
+        """The termination reason at this tick, or None to keep driving."""
+        if speed < BLOCKED_SPEED:
+            if self.slow_since is None:
+                self.slow_since = time
+        else:
+            self.slow_since = None
+        if progress >= COMPLETION_FRACTION * self.route_length and distance_to_end <= COMPLETION_DISTANCE:
+            return "route_completed"
+        if distance_to_route > DEVIATION_METRES:
+            return "route_deviation"
+        if self.slow_since is not None and time - self.slow_since >= BLOCKED_SECONDS:
+            return "agent_blocked"
+        if time >= self.timeout:
+            return "timeout"
+        return None
+
+
+def _hazard_speed(distance: float | None, margin: float) -> float:
+    if distance is None:
+        return V_MAX
+    return V_MAX * float(np.clip(distance - margin, 0.0, SLOWDOWN_METRES)) / SLOWDOWN_METRES
+
+
+def desired_speed(
+    vehicle_distance: float | None, pedestrian_distance: float | None, light_distance: float | None
+) -> float:
+    """Roach's hazard-limited target speed (m/s); None means no such hazard.
+
+    `light_distance` is the nearest red/yellow light or stop sign.
+    """
+    if vehicle_distance is not None and vehicle_distance > VEHICLE_RANGE:
+        vehicle_distance = None
+    return min(
+        V_MAX,
+        _hazard_speed(vehicle_distance, VEHICLE_MARGIN),
+        _hazard_speed(pedestrian_distance, PEDESTRIAN_MARGIN),
+        _hazard_speed(light_distance, LIGHT_MARGIN),
+    )
+
+
+def step_reward(
+    speed: float, desired: float, lateral_offset: float, heading_error: float, steer: float, previous_steer: float
+) -> dict[str, float]:
+    """Roach's per-step reward terms, as MILE reports it; heading_error in radians.
+
+    The heading error is wrapped to [-pi, pi] so a full turn is no error.
+    """
+    wrapped = math.atan2(math.sin(heading_error), math.cos(heading_error))
+    terms = {
+        "speed": 1.0 - abs(speed - desired) / V_MAX,
+        "position": -abs(lateral_offset) / 2.0,
+        "rotation": -abs(wrapped),
+        "action": -0.1 if abs(steer - previous_steer) > 0.01 else 0.0,
+    }
+    terms["total"] = sum(terms.values())
+    return terms
+
+
+class RouteMetrics:
+    """Per-route accumulator the environment feeds every tick."""
+
+    def __init__(self, route_length: float) -> None:
+        if route_length <= 0:
+            raise ValueError(f"route_length must be positive, got {route_length}")
+        self.route_length = route_length
+        self.progress = 0.0
+        self.metres = 0.0
+        self.outside_metres = 0.0
+        self.reward = 0.0
+        self.ticks = 0
+        self.infractions: list[Infraction] = []
+
+    def tick(
+        self,
+        time: float,
+        position: tuple[float, float],
+        travelled: float,
+        progress: float,
+        outside_lane: bool,
+        reward: float,
+    ) -> None:
+        """Accumulate one simulator step; `time` and `position` are accepted for the
+        caller's uniform call but do not enter the scores."""
+        self.progress = max(self.progress, progress)
+        self.metres += travelled
+        if outside_lane:
+            self.outside_metres += travelled
+        self.reward += reward
+        self.ticks += 1
+
+    def add(self, infraction: Infraction) -> None:
+        self.infractions.append(infraction)
+
+    def result(self, termination: str) -> dict[str, Any]:
+        """Route scores in paper units (0-100 for RC, IP, DS) plus the log to rebuild them."""
+        completion = 1.0 if termination == "route_completed" else min(1.0, self.progress / self.route_length)
+        outside = float(np.clip(self.outside_metres / self.route_length, 0.0, 1.0))
+        penalty = infraction_penalty(self.infractions, outside)
+        km = self.metres / 1000.0
+        counts = {t: 0 for t in INFRACTION_TYPES}
+        for infraction in self.infractions:
+            counts[infraction.type] += 1
+        return {
+            "route_completion": 100.0 * completion,
+            "infraction_penalty": 100.0 * penalty,
+            "driving_score": 100.0 * driving_score(completion, penalty),
+            "reward": self.reward,
+            "norm_reward": self.reward / self.ticks if self.ticks else 0.0,
+            "km": km,
+            "ticks": self.ticks,
+            "termination": termination,
+            "outside_lane_fraction": outside,
+            "infractions": counts,
+            "infractions_per_km": {t: (n / km if km > 0 else 0.0) for t, n in counts.items()},
+            "log": [i.to_dict() for i in self.infractions],
+        }
+
+
+_MEAN_KEYS = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward")
+
+
+def aggregate(routes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Benchmark numbers over route results, per-km rates averaged per route as MILE does."""
+    if not routes:
+        raise ValueError("aggregate() needs at least one route result; got an empty list")
+    n = len(routes)
+    types = list(routes[0]["infractions"])
+    summary: dict[str, Any] = {k: sum(float(r[k]) for r in routes) / n for k in _MEAN_KEYS}
+    summary["km"] = sum(float(r["km"]) for r in routes)
+    summary["infractions"] = {t: sum(int(r["infractions"][t]) for r in routes) for t in types}
+    summary["infractions_per_km"] = {t: sum(float(r["infractions_per_km"][t]) for r in routes) / n for t in types}
+    summary["per_km_convention"] = (
+        "per-route rate, averaged over routes (MILE / Roach); leaderboard 2.x divides total counts by total km"
+    )
+    summary["routes"] = n
+    return summary
+
+
+def recompute(route: dict[str, Any]) -> dict[str, float]:
+    """Rebuild infraction_penalty and driving_score (0-100) from a route's JSON log."""
+    penalty = infraction_penalty(route["log"], route["outside_lane_fraction"])
+    completion = route["route_completion"] / 100.0
+    return {"infraction_penalty": 100.0 * penalty, "driving_score": 100.0 * driving_score(completion, penalty)}

@@ -1,0 +1,170 @@
+"""The gymnasium env `mile-bench/UrbanDriving-v0`: one route of one town in one weather.
+
+Action Box(-1, 1, (2,)) = [acceleration (negative brakes), steering (+ right)], at 5 Hz.
+`info` carries the tick's metric events and, at the end, the route's scores
+(benchmark.metrics): the env is the single place where a drive is judged.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import gymnasium as gym
+import numpy as np
+
+from benchmark import metrics
+from benchmark.sim.expert import from_action
+from benchmark.sim.road_map import RoadMap, build_road_map
+from benchmark.sim.routes import RoutePlan, plan_route
+from benchmark.sim.signals import RED, YELLOW
+from benchmark.sim.town import TownError, load_town, unknown
+from benchmark.sim.weather import get_weather
+from benchmark.sim.world import World, WorldConfig
+
+N_ROUTE_POINTS = 10
+N_NEIGHBOURS = 8
+
+
+@lru_cache(maxsize=8)
+def road_map_of(town: str) -> RoadMap:
+    """Towns are immutable: build each geometry once per process."""
+    return build_road_map(load_town(town))
+
+
+class UrbanDrivingEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, town: str = "Town05", weather: str = "ClearNoon", route: int | str = 0,
+                 seed: int | None = None, world: WorldConfig | dict | None = None,
+                 max_route_length: float | None = None) -> None:
+        self.road_map = road_map_of(town)
+        self.weather = get_weather(weather)
+        names = [r.name for r in self.road_map.town.routes]
+        if isinstance(route, str) and route not in names:
+            raise TownError(unknown("route", route, names))
+        if isinstance(route, int) and not 0 <= route < len(names):
+            raise TownError(f"unknown route {route}; {town} has routes 0-{len(names) - 1}")
+        self.plan: RoutePlan = plan_route(self.road_map, self.road_map.town.route(route), max_route_length)
+        self.config = world if isinstance(world, WorldConfig) else WorldConfig(**(world or {}))
+        self.seed_value = seed
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.observation_space = gym.spaces.Dict({
+            "speed": gym.spaces.Box(0.0, 50.0, (1,), np.float32),
+            "route": gym.spaces.Box(-np.inf, np.inf, (N_ROUTE_POINTS, 2), np.float32),
+            "vehicles": gym.spaces.Box(-np.inf, np.inf, (N_NEIGHBOURS, 4), np.float32),
+            "light": gym.spaces.Box(0.0, 1.0, (3,), np.float32),
+        })
+        self.world: World | None = None
+
+    # ---------------------------------------------------------------- gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        seed = self.seed_value if seed is None else seed
+        self.world = World(self.road_map, self.plan, self.config, 0 if seed is None else int(seed))
+        self.metrics = metrics.RouteMetrics(self.plan.length)
+        self.collisions = metrics.CollisionFilter()
+        self.timeout = 60.0 + self.plan.length / 1.5
+        self.termination = metrics.TerminationMonitor(self.plan.length, self.timeout)
+        self.progress = 0.0
+        self.previous_steer = 0.0
+        self.done_reason: str | None = None
+        return self.observe(), {"plan": self.plan.name, "route_length": self.plan.length}
+
+    def step(self, action):
+        w = self.world
+        before = w.ego.position.copy()
+        acceleration, wheel = from_action(action)
+        events = w.step(acceleration, wheel)
+        ego = w.ego
+        s, dist = self.plan.reference.project(ego.position, self.progress - 10.0, self.progress + 30.0)
+        self.progress = max(self.progress, s)
+        logged = []
+        self.collisions.update(tuple(ego.position), w.time)
+        for e in events:
+            if e.type.startswith("collision") and not self.collisions.register(e.actor, e.position, e.time,
+                                                                              tuple(ego.position)):
+                continue
+            inf = metrics.Infraction(e.type, e.time, (float(e.position[0]), float(e.position[1])), e.actor)
+            self.metrics.add(inf)
+            logged.append(inf.to_dict())
+        outside = not self.road_map.in_lane(ego.position, ego.heading)
+        terms = self.reward_terms(float(np.asarray(action)[1]))
+        self.metrics.tick(w.time, tuple(ego.position), float(np.linalg.norm(ego.position - before)),
+                          self.progress, outside, terms["total"])
+        end = self.plan.reference.position(self.plan.length, 0)
+        reason = self.termination.update(w.time, ego.speed, self.progress, dist, float(np.linalg.norm(ego.position - end)))
+        info = {"events": logged, "reward_terms": terms, "progress": self.progress, "outside_lane": outside,
+                "npc_collisions": w.npc_collisions}
+        if reason is not None:
+            if reason in ("route_deviation", "agent_blocked"):
+                inf = metrics.Infraction(reason, w.time, (float(ego.position[0]), float(ego.position[1])))
+                self.metrics.add(inf)
+            self.done_reason = reason
+            info["route"] = self.result()
+        return self.observe(), terms["total"], reason == "route_completed", reason not in (None, "route_completed"), info
+
+    def result(self) -> dict:
+        out = self.metrics.result(self.done_reason or "running")
+        out.update(route=self.plan.name, route_length=self.plan.length, npc_collisions=self.world.npc_collisions,
+                   sim_time=self.world.time)
+        return out
+
+    # ---------------------------------------------------------------- reward and observation
+    def reward_terms(self, steer: float) -> dict[str, float]:
+        """Roach's reward: desired speed from hazards ahead, offset and heading error to the lane."""
+        w, ego = self.world, self.world.ego
+        driver = w.driver
+        pts, dist, head = driver.path_samples(ego)
+        gap, _, kind = driver.nearest_obstacle(ego, w, pts, dist, head)
+        lane = self.road_map.lanes[ego.path[ego.k]]
+        desired = metrics.desired_speed(gap if kind == "vehicle" else None, gap if kind == "pedestrian" else None,
+                                        self.light_distance())
+        heading_error = ego.heading - lane.heading_at(min(max(ego.s, 0.0), lane.length))
+        terms = metrics.step_reward(ego.speed, desired, ego.lateral, heading_error, steer, self.previous_steer)
+        self.previous_steer = steer
+        return terms
+
+    def light_distance(self) -> float | None:
+        """Distance from the ego's front to the next stop line with a red/yellow light or stop sign."""
+        ego, rm = self.world.ego, self.road_map
+        d = -ego.s - ego.LENGTH / 2
+        for k in range(ego.k, len(ego.path)):
+            d += rm.lanes[ego.path[k]].length
+            if d > 40.0:
+                return None
+            meta = rm.info[ego.path[k]]
+            nxt = ego.path[k + 1] if k + 1 < len(ego.path) else None
+            if meta.kind != "road" or nxt is None or rm.info[nxt].kind != "movement" or ego.is_lane_change(k + 1):
+                continue
+            junction, arm = rm.info[nxt].junction, rm.info[nxt].arm_in
+            if rm.arms[junction][arm].stop_sign and ego.stopped_at != junction:
+                return max(d, 0.0)
+            if self.world.signals.state(junction, arm) in (RED, YELLOW):
+                return max(d, 0.0)
+            return None
+        return None
+
+    def observe(self) -> dict[str, np.ndarray]:
+        """Privileged state: speed, route ahead and nearest vehicles in the ego frame, next light."""
+        w, ego = self.world, self.world.ego
+        c, s = np.cos(ego.heading), np.sin(ego.heading)
+        rot = np.array([[c, -s], [s, c]])
+        ahead = self.progress + np.linspace(2.0, 2.0 * N_ROUTE_POINTS, N_ROUTE_POINTS)
+        route = (self.plan.reference.positions(np.minimum(ahead, self.plan.length)) - ego.position) @ rot
+        vehicles = np.zeros((N_NEIGHBOURS, 4), np.float32)
+        if w.cars:
+            pos = np.array([car.position for car in w.cars])
+            order = np.argsort(np.linalg.norm(pos - ego.position, axis=1))[:N_NEIGHBOURS]
+            for row, i in enumerate(order):
+                car = w.cars[i]
+                rel = (car.position - ego.position) @ rot
+                vel = car.speed * np.array([np.cos(car.heading), np.sin(car.heading)]) @ rot
+                vehicles[row] = [*rel, *vel]
+        light = np.zeros(3, np.float32)
+        dist = self.light_distance()
+        if dist is not None:
+            light[0] = 1.0
+            light[1] = min(dist / 40.0, 1.0)
+        light[2] = min(ego.speed / 10.0, 1.0)
+        return {"speed": np.array([ego.speed], np.float32), "route": route.astype(np.float32),
+                "vehicles": vehicles, "light": light}

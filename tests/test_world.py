@@ -1,0 +1,129 @@
+"""The world's rules, driven for real: lights, the expert at a red light and for a pedestrian,
+determinism, and the diagnostic lane keeper firing the metrics."""
+
+import numpy as np
+import pytest
+
+from benchmark.sim.env import UrbanDrivingEnv
+from benchmark.sim.expert import Expert, LaneKeeper
+from benchmark.sim.lanes import PolylineLane
+from benchmark.sim.pedestrians import Pedestrian
+from benchmark.sim.signals import GREEN, RED, YELLOW, SignalPlan
+from benchmark.sim.town import parse_town
+from benchmark.sim import env as env_module
+from benchmark.sim.road_map import build_road_map
+from tests.conftest import cross_town
+
+
+def make_env(monkeypatch, town: dict, route: str = "r0", seed: int = 0) -> UrbanDrivingEnv:
+    road_map = build_road_map(parse_town(town))
+    monkeypatch.setattr(env_module, "road_map_of", lambda name: road_map)
+    env = UrbanDrivingEnv(town="Cross", weather="ClearNoon", route=route, seed=seed)
+    env.reset(seed=seed)
+    return env
+
+
+def run(env, agent, steps: int = 600, each=None):
+    info = {}
+    for _ in range(steps):
+        _, _, term, trunc, info = env.step(agent(env.world))
+        if each:
+            each(env)
+        if term or trunc:
+            return info["route"]
+    return env.result()
+
+
+def test_light_phases_cycle():
+    plan = SignalPlan(green=10, yellow=3, all_red=2, groups=2, offset=0)
+    assert [plan.state(0, t) for t in (0, 9.9, 10, 12.9, 13, 29.9)] == [GREEN, GREEN, YELLOW, YELLOW, RED, RED]
+    assert [plan.state(1, t) for t in (0, 14.9, 15, 25, 28)] == [RED, RED, GREEN, YELLOW, RED]
+    # never green on both groups at once
+    assert not any(plan.state(0, t) == GREEN and plan.state(1, t) == GREEN for t in np.arange(0, 60, 0.1))
+
+
+def hold_red(env, seconds: float = 35.0) -> None:
+    """Red for the route's arm (W) for the first `seconds`, then green."""
+    group = env.road_map.arms["J"]["W"].signal_group
+    cycle = 2 * seconds
+    plan = SignalPlan(green=seconds - 5, yellow=3, all_red=2, groups=2, offset=0)
+    offset = (seconds - group * seconds) % cycle  # t = 0 falls right after this group's yellow
+    env.world.signals.plans["J"] = SignalPlan(plan.green, plan.yellow, plan.all_red, 2, offset)
+    assert env.world.signals.state("J", "W") == RED
+
+
+def test_expert_stops_at_red_light(monkeypatch):
+    env = make_env(monkeypatch, cross_town())
+    hold_red(env)
+    stops = []
+    arm = env.road_map.arms["J"]["W"]
+
+    def watch(env):
+        to_line = float((arm.stop_line[0] - env.world.ego.position) @ -arm.u) - env.world.ego.LENGTH / 2
+        if env.world.signals.state("J", "W") == RED and env.world.ego.speed < 0.1 and 0 < to_line < 6:
+            stops.append(to_line)
+
+    result = run(env, Expert(), each=watch)
+    assert stops, "the expert never waited at the stop line"
+    assert result["infractions"]["red_light"] == 0
+    assert result["termination"] == "route_completed"
+
+
+def test_lane_keeper_runs_the_red_light(monkeypatch):
+    env = make_env(monkeypatch, cross_town())
+    hold_red(env)
+    result = run(env, LaneKeeper())
+    assert result["infractions"]["red_light"] == 1
+    assert result["infraction_penalty"] == pytest.approx(70.0)
+
+
+def crossing_pedestrian(env, ahead: float = 35.0) -> Pedestrian:
+    """A pedestrian walking slowly across the ego's lane `ahead` metres in front of it."""
+    ego = env.world.ego
+    lane = env.road_map.lanes[ego.path[0]]
+    s = ego.s + ahead
+    start, end = lane.position(s, -4.0), lane.position(s, 6.0)
+    crowd = env.world.crowd
+    p = Pedestrian(999, PolylineLane(np.stack([start, end]), 1.0, 1.5), -1, 0.0, 0.4, None, jaywalking=True,
+                   after=(0, 0.0, True))
+    crowd.people.append(p)
+    return p
+
+
+def test_expert_yields_to_crossing_pedestrian(monkeypatch):
+    env = make_env(monkeypatch, cross_town())
+    env.world.signals.plans.clear()  # no lights: only the pedestrian can stop the car
+    crossing_pedestrian(env)
+    slowest = []
+    result = run(env, Expert(), steps=80, each=lambda e: slowest.append(e.world.ego.speed))
+    assert result["infractions"]["collision_pedestrian"] == 0
+    assert min(slowest[10:]) < 0.5  # it stopped (or nearly) to let the pedestrian pass
+
+
+def test_lane_keeper_hits_crossing_pedestrian(monkeypatch):
+    env = make_env(monkeypatch, cross_town())
+    env.world.signals.plans.clear()
+    crossing_pedestrian(env)
+    result = run(env, LaneKeeper(), steps=80)
+    assert result["infractions"]["collision_pedestrian"] == 1
+
+
+def test_same_seed_same_drive(monkeypatch):
+    town = cross_town(vehicles=(40, 40), pedestrians=(40, 40))
+    results = []
+    for _ in range(2):
+        env = make_env(monkeypatch, town, seed=3)
+        positions = []
+        result = run(env, Expert(), steps=150, each=lambda e: positions.append(
+            np.concatenate([e.world.ego.position] + [c.position for c in e.world.cars])))
+        results.append((result, positions))
+    assert results[0][0] == results[1][0]
+    assert all(np.array_equal(a, b) for a, b in zip(results[0][1], results[1][1]))
+    assert len(results[0][1][-1]) > 2  # there was traffic to reproduce
+
+
+def test_blocked_agent_terminates(monkeypatch):
+    env = make_env(monkeypatch, cross_town())
+    result = run(env, lambda world: np.array([-1.0, 0.0], np.float32), steps=1000)
+    assert result["termination"] == "agent_blocked"
+    assert result["sim_time"] == pytest.approx(90.2, abs=0.25)  # slow from the first tick at 0.2 s
