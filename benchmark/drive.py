@@ -64,7 +64,8 @@ def main(argv: list[str] | None = None) -> int:
     out = drive_routes(AGENTS[args.agent], args.town, args.weather, routes, args.seed, profile, show)
     agg = out["aggregate"]
     print(f"{'mean':>6} " + " ".join(f"{agg[c]:>18.3f}" for c in COLUMNS))
-    print("infractions:", {k: v for k, v in agg["infractions"].items() if v})
+    print("infractions:", {k: v for k, v in agg["infractions"].items() if v},
+          f"| routes with NPC-NPC collisions: {100 * agg['npc_collision_routes']:.0f} %")
     print("infractions per km (" + agg["per_km_convention"] + "):",
           {k: round(v, 3) for k, v in agg["infractions_per_km"].items() if v})
     out["settings"] = {"agent": args.agent, "town": args.town, "weather": args.weather, "routes": routes,

@@ -43,4 +43,7 @@ def drive_routes(make_agent: Callable[[], Agent], town: str, weather: str, route
         results.append(drive_route(make_agent, town, weather, route, seed, profile))
         if progress:
             progress(results[-1])
-    return {"aggregate": metrics.aggregate(results), "routes": results}
+    summary = metrics.aggregate(results)
+    # Background traffic must be credible: the share of routes where NPCs crashed among themselves.
+    summary["npc_collision_routes"] = sum(r["npc_collisions"] > 0 for r in results) / len(results)
+    return {"aggregate": summary, "routes": results}

@@ -197,6 +197,8 @@ class Driver:
                 return "stop_sign"
         if front > 25.0:
             return None  # far from the line: decide right of way when close
+        if world.crossing.intersection(car.map.info[movement].crosswalks):
+            return "pedestrian"  # people on a crosswalk this movement drives across
         if self.must_yield(car, world, movement, front):
             return "yield"
         return None

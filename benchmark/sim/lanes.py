@@ -8,6 +8,8 @@ arc lengths and projects with one vectorised numpy pass. Coordinates are mathema
 
 from __future__ import annotations
 
+import bisect
+
 import numpy as np
 from highway_env.road.lane import AbstractLane, LineType
 
@@ -29,6 +31,10 @@ class PolylineLane(AbstractLane):
         self.cum = np.concatenate([[0.0], np.cumsum(self.seg_len)])  # (N,)
         self.seg_heading = np.arctan2(self.seg_dir[:, 1], self.seg_dir[:, 0])
         self.length = float(self.cum[-1])
+        self._cum_list = self.cum.tolist()
+        self._dir_list = self.seg_dir.tolist()
+        self._pts_list = self.points.tolist()
+        self._heading_list = self.seg_heading.tolist()
         self.width = width
         self.speed_limit = speed_limit
         self.line_types = list(line_types)
@@ -36,7 +42,12 @@ class PolylineLane(AbstractLane):
         self.forbidden = forbidden
 
     def _segment(self, s: np.ndarray) -> np.ndarray:
-        return np.clip(np.searchsorted(self.cum, s, side="right") - 1, 0, len(self.seg_len) - 1)
+        i = np.searchsorted(self.cum, s, side="right") - 1
+        return np.minimum(np.maximum(i, 0), len(self.seg_len) - 1)
+
+    def _segment_of(self, s: float) -> int:
+        """Scalar `_segment`, without numpy's per-call overhead (hot in the drivers)."""
+        return min(max(bisect.bisect_right(self._cum_list, s) - 1, 0), len(self.seg_len) - 1)
 
     def positions(self, s: np.ndarray, lateral: float = 0.0) -> np.ndarray:
         """Centreline points at arc lengths `s` (extrapolated linearly past both ends)."""
@@ -49,10 +60,14 @@ class PolylineLane(AbstractLane):
         return base
 
     def position(self, longitudinal: float, lateral: float) -> np.ndarray:
-        return self.positions(np.array([longitudinal]), lateral)[0]
+        i = self._segment_of(longitudinal)
+        dx, dy = self._dir_list[i]
+        t = longitudinal - self._cum_list[i]
+        x, y = self._pts_list[i]
+        return np.array([x + dx * t - lateral * dy, y + dy * t + lateral * dx])
 
     def heading_at(self, longitudinal: float) -> float:
-        return float(self.seg_heading[self._segment(np.array([longitudinal]))[0]])
+        return self._heading_list[self._segment_of(longitudinal)]
 
     def width_at(self, longitudinal: float) -> float:
         return self.width

@@ -78,10 +78,14 @@ class Crowd:
         return np.array([p.position for p in self.people]), np.array([p.velocity for p in self.people])
 
     def step(self, dt: float, world) -> None:
+        circles = world.snapshot.circles.reshape(-1, 2)  # vehicle and obstacle footprints
         for p in self.people:
             if p.waiting and not self.may_start(p, world):
                 continue
             p.waiting = False
+            ahead = p.path.position(min(p.s + 0.8, p.path.length), 0)
+            if len(circles) and np.min(np.abs(circles - ahead).max(axis=1)) < 1.6:
+                continue  # a car stands in the way: wait for it rather than walk into it
             p.s += p.speed * dt
             if p.s >= p.path.length:
                 if p.jaywalking:
@@ -114,11 +118,12 @@ class Crowd:
         crossing = p.path.length / p.speed + 2.0
         if w.junction in world.signals.plans:
             now = world.signals.state(w.junction, w.arm)
-            return now in (None, "red") and world.signals.state_at(w.junction, w.arm, crossing) in (None, "red")
+            return now in (None, "red") and world.signals.state_at(w.junction, w.arm, crossing) in (None, "red") \
+                and self.road_clear(p, world, horizon=0.0, distance=3.0)
         return self.road_clear(p, world, horizon=3.0)
 
-    def road_clear(self, p: Pedestrian, world, horizon: float) -> bool:
-        """No vehicle closer to the crossing line than its speed times `horizon` (plus a car length)."""
+    def road_clear(self, p: Pedestrian, world, horizon: float, distance: float = 6.0) -> bool:
+        """No vehicle closer to the crossing line than `distance` plus its speed times `horizon`."""
         a, b = p.path.points[0], p.path.points[-1]
         ab = b - a
         pos, vel = world.snapshot.position, world.snapshot.velocity
@@ -127,7 +132,7 @@ class Crowd:
         t = np.clip(((pos - a) @ ab) / (ab @ ab), 0, 1)
         dist = np.linalg.norm(pos - (a + t[:, None] * ab), axis=1)
         speed = np.linalg.norm(vel, axis=1)
-        return bool(np.all(dist > 6.0 + speed * horizon))
+        return bool(np.all(dist > distance + speed * horizon))
 
     def start_jaywalk(self, p: Pedestrian, world) -> None:
         """Cross straight to the other sidewalk of the same road, from where the pedestrian stands."""

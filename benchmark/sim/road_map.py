@@ -54,6 +54,7 @@ class LaneInfo:
     priority: int = 0
     # conflicting lane -> (first s on this lane that is too close, last such s, first s on other, last s on other)
     conflicts: dict[LaneIndex, tuple[float, float, float, float]] = field(default_factory=dict)
+    crosswalks: list[int] = field(default_factory=list)  # walkways this movement drives across
 
 
 @dataclass
@@ -210,6 +211,7 @@ def build_road_map(town: Town) -> RoadMap:
     for name, j in town.junctions.items():
         _controls(name, j, pos[name], arms[name], radius[name], lanes, w)
     walkways = _walkways(town, pos, arms, radius, centres) if town.sidewalk_width > 0 else []
+    _crossings(lanes, info, walkways)
     obstacles = _obstacles(town, lanes, centres, radius)
     return RoadMap(town, network, lanes, info, successors, arms, radius, walkways, obstacles, centres, total_km,
                    _grid(lanes))
@@ -361,6 +363,20 @@ def _find_conflicts(lanes: dict, info: dict, successors: dict) -> None:
                 sy = np.nonzero(close.any(axis=0))[0] * 0.5
                 info[ix].conflicts[iy] = (sx[0], sx[-1], sy[0], sy[-1])
                 info[iy].conflicts[ix] = (sy[0], sy[-1], sx[0], sx[-1])
+
+
+def _crossings(lanes: dict, info: dict, walkways: list[Walkway]) -> None:
+    """Which crosswalks each junction movement drives across (cars wait for people on them)."""
+    for k, wk in enumerate(walkways):
+        if wk.kind != "crosswalk":
+            continue
+        a, b = wk.points[0], wk.points[-1]
+        walk = a + np.linspace(0, 1, max(2, int(wk.length))) [:, None] * (b - a)
+        for index, meta in info.items():
+            if meta.junction == wk.junction and meta.kind == "movement":
+                pts = lanes[index].positions(np.arange(0.0, lanes[index].length, 1.0))
+                if (np.linalg.norm(pts[:, None] - walk[None], axis=-1) < 1.5).any():
+                    meta.crosswalks.append(k)
 
 
 def _controls(name: str, j, centre: np.ndarray, arms: dict[str, Arm], r_j: float, lanes: dict, w: float) -> None:

@@ -112,6 +112,7 @@ class World:
         self.events: list[Event] = []
         self._stopped_before: set[tuple[str, str]] = set()
         self.registry: dict[LaneIndex, list[Passage]] = {}
+        self.crossing: set[int] = set()  # crosswalks with someone walking on them
         self._build_snapshot()
         self.populate(initial=True)
         self._build_snapshot()
@@ -154,10 +155,14 @@ class World:
         ok = np.nonzero(inside & (d >= lo))[0]
         self.rng.shuffle(ok)
         taken = [c.position for c in self.cars] + [self.ego.position]
+        # People crossing the road: a car must not appear right in front of them.
+        crossing = [p.position for p in self.crowd.people if p.jaywalking or p.walkway in self.crossing]
         for k in ok:
             if len(self.cars) >= target:
                 break
             if min(np.linalg.norm(np.asarray(taken) - pts[k], axis=1)) < self.config.spawn_gap:
+                continue
+            if crossing and min(np.linalg.norm(np.asarray(crossing) - pts[k], axis=1)) < 25.0:
                 continue
             path = self._random_path([lanes[k]])
             lane = self.road_map.lanes[lanes[k]]
@@ -204,6 +209,9 @@ class World:
         circles = np.stack([pos + axis, pos, pos - axis], axis=1)
         index_of = {c.id: i for i, c in enumerate(movers)}
         ped_pos, ped_vel = self.crowd.positions()
+        walkways = self.road_map.walkways
+        self.crossing = {p.walkway for p in self.crowd.people
+                         if not p.waiting and not p.jaywalking and walkways[p.walkway].kind == "crosswalk"}
         self.snapshot = Snapshot(pos, vel, circles, index_of, ped_pos, ped_vel)
         self.registry = {}
         info = self.road_map.info
