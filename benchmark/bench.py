@@ -3,6 +3,9 @@
 python -m benchmark.bench sim --profile small [--steps 400]
     steps/s of our world (Town05, the profile's traffic, the expert driving) and of stock
     highway-env intersection-v0 with the same number of vehicles, on one core, in one run.
+python -m benchmark.bench traffic --profile small [--seeds 0,1,2] [--towns Town01,...]
+    the expert on every route of every town: its driving score, the share of routes in which
+    background cars crashed among themselves or into pedestrians, traffic counts and speed.
 """
 
 from __future__ import annotations
@@ -67,13 +70,47 @@ def bench_stock(vehicles: int, steps: int, sim_hz: int, policy_hz: int) -> float
     return done / elapsed
 
 
+def bench_traffic(profile_name: str, seeds: list[int], towns: list[str]) -> None:
+    profile = get_profile(profile_name)
+    print(f"traffic benchmark, profile {profile_name}, seeds {seeds}, the expert driving every route")
+    print(f"{'town':>7} {'routes':>6} {'expert DS':>9} {'NPC-crash routes':>16} {'vehicles':>8} {'pedestrians':>11} "
+          f"{'steps/s':>8}")
+    for town in towns:
+        scores, crashed, cars, people, steps, elapsed = [], 0, [], [], 0, 0.0
+        for seed in seeds:
+            env = None
+            for route in range(len(gym.make(ENV_ID, town=town).unwrapped.road_map.town.routes)):
+                env = gym.make(ENV_ID, town=town, weather="ClearNoon", route=route, seed=seed, world=profile.world,
+                               max_route_length=profile.max_route_length).unwrapped
+                env.reset(seed=seed)
+                expert = Expert()
+                start = time.perf_counter()
+                while True:
+                    _, _, term, trunc, info = env.step(expert(env.world))
+                    steps += 1
+                    cars.append(len(env.world.cars))
+                    people.append(len(env.world.crowd.people))
+                    if term or trunc:
+                        break
+                elapsed += time.perf_counter() - start
+                scores.append(info["route"]["driving_score"])
+                crashed += info["route"]["npc_collisions"] > 0
+        print(f"{town:>7} {len(scores):>6} {np.mean(scores):>9.1f} {100 * crashed / len(scores):>15.1f}% "
+              f"{np.mean(cars):>8.1f} {np.mean(people):>11.1f} {steps / elapsed:>8.1f}", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.bench")
-    ap.add_argument("what", choices=["sim"])
+    ap.add_argument("what", choices=["sim", "traffic"])
     ap.add_argument("--profile", default="small")
     ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--seeds", default="0,1,2")
+    ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
+    if args.what == "traffic":
+        bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))
+        return 0
     profile = get_profile(args.profile)
     ours, vehicles = bench_ours(args.profile, args.steps)
     stock = bench_stock(int(round(vehicles)), args.steps, profile.world.sim_hz, profile.world.policy_hz)

@@ -127,3 +127,14 @@ def test_blocked_agent_terminates(monkeypatch):
     result = run(env, lambda world: np.array([-1.0, 0.0], np.float32), steps=1000)
     assert result["termination"] == "agent_blocked"
     assert result["sim_time"] == pytest.approx(90.2, abs=0.25)  # slow from the first tick at 0.2 s
+
+
+def test_stop_sign_expert_stops_lane_keeper_does_not(monkeypatch):
+    town = cross_town(junction="priority")  # major road N-S: the route W -> E has a stop sign
+    env = make_env(monkeypatch, town)
+    assert env.road_map.arms["J"]["W"].stop_sign and not env.road_map.arms["J"]["N"].stop_sign
+    assert run(env, Expert())["infractions"]["stop_sign"] == 0
+    env = make_env(monkeypatch, town)
+    result = run(env, LaneKeeper())
+    assert result["infractions"]["stop_sign"] == 1
+    assert result["infraction_penalty"] == pytest.approx(80.0)

@@ -60,7 +60,7 @@ class UrbanDrivingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         seed = self.seed_value if seed is None else seed
-        self.world = World(self.road_map, self.plan, self.config, 0 if seed is None else int(seed))
+        self.world = World(self.road_map, self.plan, self.config, 0 if seed is None else int(seed), self.weather)
         self.metrics = metrics.RouteMetrics(self.plan.length)
         self.collisions = metrics.CollisionFilter()
         self.timeout = 60.0 + self.plan.length / 1.5

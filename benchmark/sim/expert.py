@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from benchmark.metrics import V_MAX
+from benchmark.sim import lane_change
 from benchmark.sim.driver import Driver, DriverParams
-from benchmark.sim.vehicle import MAX_ACCELERATION, MAX_STEERING, Car
+from benchmark.sim.vehicle import MAX_ACCELERATION, MAX_STEERING
 
 
 def to_action(acceleration: float, wheel_angle: float) -> np.ndarray:
@@ -33,7 +34,7 @@ class Expert:
     def __call__(self, world) -> np.ndarray:
         ego = world.ego
         pending = ego.k + 1 < len(ego.path) and ego.is_lane_change(ego.k + 1)
-        if pending and self._gap_free(world, ego):
+        if pending and lane_change.is_safe(self.driver, world, ego, ego.path[ego.k + 1]):
             ego.k += 1
             ego.on_state_update()
         acceleration, wheel = self.driver.control(ego, world)
@@ -41,22 +42,6 @@ class Expert:
             to_end = world.road_map.lanes[ego.path[ego.k]].length - ego.s - ego.LENGTH / 2
             acceleration = min(acceleration, self.driver.idm(ego.speed, V_MAX, max(to_end - 6.0, 0.05), 0.0, 0.5))
         return to_action(acceleration, wheel)
-
-    @staticmethod
-    def _gap_free(world, ego: Car) -> bool:
-        """MOBIL's safety criterion, simplified: room ahead and behind in the target lane."""
-        target = ego.path[ego.k + 1]
-        lane = world.road_map.lanes[target]
-        s, _ = lane.local_coordinates(ego.position)
-        if s > lane.length - 8.0:
-            return False
-        for other, d_start, speed, _ in world.registry.get(target, ()):
-            if other is ego:
-                continue
-            gap = -d_start - s  # other's s minus ours
-            if -(6.0 + 1.5 * speed) < gap < 8.0 + ego.speed:
-                return False
-        return True
 
 
 class LaneKeeper:

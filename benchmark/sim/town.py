@@ -84,8 +84,8 @@ class Route:
 
 @dataclass(frozen=True)
 class Traffic:
-    """Densities per km of road (both directions), drawn uniformly per episode; derived from the
-    paper's CARLA counts scaled to road length (see docs/deviations.md)."""
+    """Vehicles per km of lane and pedestrians per km of sidewalk, drawn uniformly per episode;
+    derived from the paper's CARLA counts scaled to road length (see docs/deviations.md)."""
 
     vehicles_per_km: tuple[float, float] = (10.0, 20.0)
     pedestrians_per_km: tuple[float, float] = (10.0, 20.0)

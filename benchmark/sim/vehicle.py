@@ -32,6 +32,7 @@ class Car(Vehicle):
         self.color = color
         self.stopped_at: str | None = None  # junction where this car came to a stop at a stop sign
         self.committed: LaneIndex | None = None  # junction movement this car has decided to take
+        self.last_lane_change = -np.inf
 
     @property
     def lane_index(self) -> LaneIndex:

@@ -13,6 +13,7 @@ from typing import NamedTuple
 import numpy as np
 from highway_env import utils
 
+from benchmark.sim import lane_change
 from benchmark.sim.driver import Driver
 from benchmark.sim.pedestrians import RADIUS as PED_RADIUS
 from benchmark.sim.pedestrians import Crowd
@@ -20,6 +21,7 @@ from benchmark.sim.road_map import LaneIndex, RoadMap
 from benchmark.sim.routes import RoutePlan
 from benchmark.sim.signals import RED, Signals
 from benchmark.sim.vehicle import Car
+from benchmark.sim.weather import WEATHERS, Weather
 
 OBSTACLE_SIZE = {"parked_car": (4.6, 1.9), "barrier": (1.2, 2.2)}
 NPC_COLOURS = ((200, 40, 40), (230, 230, 230), (40, 40, 40), (30, 110, 60), (220, 180, 30), (120, 60, 150),
@@ -90,6 +92,7 @@ class World:
     plan: RoutePlan
     config: WorldConfig
     seed: int
+    weather: Weather = field(default_factory=lambda: WEATHERS["ClearNoon"])  # drawn by the sensors
     driver: Driver = field(default_factory=Driver)
 
     def __post_init__(self) -> None:
@@ -164,7 +167,7 @@ class World:
                 continue
             if crossing and min(np.linalg.norm(np.asarray(crossing) - pts[k], axis=1)) < 25.0:
                 continue
-            path = self._random_path([lanes[k]])
+            path = self.extend_path([lanes[k]])
             lane = self.road_map.lanes[lanes[k]]
             car = Car(self.road_map, path, float(ss[k]), 0.5 * lane.speed_limit, self.next_id,
                       NPC_COLOURS[self.next_id % len(NPC_COLOURS)])
@@ -175,13 +178,14 @@ class World:
         if len(w_p):
             d = np.linalg.norm(w_p - ego, axis=1)
             inside = d < R
-            target = int(round(self.pedestrian_density * inside.sum() * 5.0 / 1000.0 / 2))  # two sides per road
+            target = int(round(self.pedestrian_density * inside.sum() * 5.0 / 1000.0))
             ok = np.nonzero(inside & (d >= lo))[0]
             self.rng.shuffle(ok)
             for k in ok[: max(target - len(self.crowd.people), 0)]:
                 self.crowd.spawn(w_i[k], float(w_s[k]))
 
-    def _random_path(self, path: list[LaneIndex], length: float = 150.0) -> list[LaneIndex]:
+    def extend_path(self, path: list[LaneIndex], length: float = 150.0) -> list[LaneIndex]:
+        """Append random successors until `path` is `length` metres long (background cars wander)."""
         total = sum(self.road_map.lanes[i].length for i in path)
         while total < length:
             succ = self.road_map.successors[path[-1]]
@@ -236,6 +240,8 @@ class World:
         for _ in range(self.config.sim_hz // self.config.policy_hz):
             self.signals.time = self.time
             for car in self.cars:
+                if (self.ticks + car.id) % self.config.sim_hz == 0:
+                    lane_change.maybe_change(self.driver, self, car)
                 car.apply(*self.driver.control(car, self))
             self.ego.apply(ego_acceleration, ego_steering)
             front_before = self._ego_front()
@@ -248,7 +254,9 @@ class World:
             self._collisions()
             for car in self.cars:
                 if car.remaining() < 80.0:
-                    self._random_path(car.path, length=car.remaining() + car.s + 150.0)
+                    del car.path[: max(car.k - 1, 0)]  # forget the lanes behind, keep the last one
+                    car.k = min(car.k, 1)
+                    self.extend_path(car.path, length=car.remaining() + car.s + 150.0)
             self._build_snapshot()
         self.populate()
         self._build_snapshot()
