@@ -3,6 +3,10 @@
 python -m benchmark.bench sim --profile small [--steps 400]
     steps/s of our world (Town05, the profile's traffic, the expert driving) and of stock
     highway-env intersection-v0 with the same number of vehicles, on one core, in one run.
+python -m benchmark.bench render [--frames 30]
+    ms per camera frame at 75x120, 150x240, 300x480 and 600x960 (one core), and of the BEV and lidar.
+python -m benchmark.bench collect --profile small [--episodes 8] [--frames 100]
+    expert data collection, frames/s with 1 and with 2 worker processes.
 python -m benchmark.bench traffic --profile small [--seeds 0,1,2] [--towns Town01,...]
     the expert on every route of every town: its driving score, the share of routes in which
     background cars crashed among themselves or into pedestrians, traffic counts and speed.
@@ -17,6 +21,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 
@@ -24,7 +29,7 @@ import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
 from benchmark.profiles import get_profile  # noqa: E402
-from benchmark.sim import ENV_ID  # noqa: E402
+from benchmark import ENV_ID  # noqa: E402
 from benchmark.sim.expert import Expert  # noqa: E402
 
 
@@ -99,15 +104,76 @@ def bench_traffic(profile_name: str, seeds: list[int], towns: list[str]) -> None
               f"{np.mean(cars):>8.1f} {np.mean(people):>11.1f} {steps / elapsed:>8.1f}", flush=True)
 
 
+def bench_render(frames: int) -> None:
+    from benchmark.sensors.bev import BevRenderer
+    from benchmark.sensors.camera import CameraConfig, CameraRenderer
+    from benchmark.sensors.lidar import Lidar
+
+    env = gym.make(ENV_ID, town="Town05", weather="WetSunset", route=0, seed=0).unwrapped
+    env.reset(seed=0)
+    expert = Expert()
+    for _ in range(20):
+        env.step(expert(env.world))
+    print(f"render benchmark, Town05 WetSunset, one core, {frames} frames each (crop as MILE's)")
+    for h, w in ((75, 120), (150, 240), (300, 480), (600, 960)):
+        cfg = CameraConfig.at_resolution(h, w)
+        camera = CameraRenderer(env.road_map, cfg)
+        camera.render(env.world)
+        start = time.perf_counter()
+        for k in range(frames):
+            env.world.time += 0.2  # new noise and rain each frame, as when driving
+            camera.render(env.world)
+        ms = (time.perf_counter() - start) / frames * 1000
+        print(f"  camera {h}x{w} -> {cfg.shape[0]}x{cfg.shape[1]}: {ms:7.2f} ms/frame")
+    profile = get_profile("small")
+    for name, sensor, call in (("bev", BevRenderer(env.road_map, profile.sensors.bev), "render"),
+                               ("bev (paper 192x192)", BevRenderer(env.road_map, get_profile("paper").sensors.bev),
+                                "render"),
+                               ("lidar", Lidar(profile.sensors.lidar), "points")):
+        getattr(sensor, call)(env.world)
+        start = time.perf_counter()
+        for _ in range(frames):
+            getattr(sensor, call)(env.world)
+        print(f"  {name}: {(time.perf_counter() - start) / frames * 1000:7.2f} ms/frame")
+
+
+def bench_collect(profile_name: str, episodes: int, frames: int) -> None:
+    import tempfile
+    from dataclasses import replace
+
+    from benchmark.data.collect import collect
+
+    cfg = replace(get_profile(profile_name).data, episodes=episodes, frames=frames)
+    print(f"collect benchmark, profile {profile_name} sensors, {episodes} episodes x {frames} frames")
+    rates = {}
+    for workers in (1, 2):
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            root = collect(cfg, out, workers=workers, quiet=True)
+            elapsed = time.perf_counter() - start
+            total = json.loads((root / "manifest.json").read_text())["frames"]
+        rates[workers] = total / elapsed
+        print(f"  {workers} worker(s): {rates[workers]:7.1f} frames/s ({total} frames in {elapsed:.1f} s)")
+    print(f"  speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.bench")
-    ap.add_argument("what", choices=["sim", "traffic"])
+    ap.add_argument("what", choices=["sim", "traffic", "render", "collect"])
+    ap.add_argument("--frames", type=int, default=None)
+    ap.add_argument("--episodes", type=int, default=8)
     ap.add_argument("--profile", default="small")
     ap.add_argument("--steps", type=int, default=400)
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
+    if args.what == "render":
+        bench_render(args.frames or 30)
+        return 0
+    if args.what == "collect":
+        bench_collect(args.profile, args.episodes, args.frames or 100)
+        return 0
     if args.what == "traffic":
         bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))
         return 0

@@ -4,7 +4,7 @@ import gymnasium as gym
 import pytest
 
 from benchmark import drive
-from benchmark.sim import ENV_ID
+from benchmark import ENV_ID
 from benchmark.sim.weather import TEST_WEATHERS, TRAIN_WEATHERS, WEATHERS
 
 

@@ -38,6 +38,8 @@ def test_light_phases_cycle():
     plan = SignalPlan(green=10, yellow=3, all_red=2, groups=2, offset=0)
     assert [plan.state(0, t) for t in (0, 9.9, 10, 12.9, 13, 29.9)] == [GREEN, GREEN, YELLOW, YELLOW, RED, RED]
     assert [plan.state(1, t) for t in (0, 14.9, 15, 25, 28)] == [RED, RED, GREEN, YELLOW, RED]
+    assert plan.red_elapsed(0, 13.0) == pytest.approx(0.0) and plan.red_elapsed(0, 20.0) == pytest.approx(7.0)
+    assert plan.red_elapsed(1, 2.0) == pytest.approx(4.0) and plan.red_elapsed(0, 5.0) is None
     # never green on both groups at once
     assert not any(plan.state(0, t) == GREEN and plan.state(1, t) == GREEN for t in np.arange(0, 60, 0.1))
 

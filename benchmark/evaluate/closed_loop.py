@@ -11,7 +11,7 @@ import numpy as np
 
 from benchmark import metrics
 from benchmark.profiles import Profile
-from benchmark.sim import ENV_ID
+from benchmark import ENV_ID
 
 Agent = Callable[[object], np.ndarray]
 

@@ -15,7 +15,7 @@ import numpy as np
 from benchmark import metrics
 from benchmark.sim.expert import from_action
 from benchmark.sim.road_map import RoadMap, build_road_map
-from benchmark.sim.routes import RoutePlan, plan_route
+from benchmark.sim.routes import RoutePlan, plan_route, random_route
 from benchmark.sim.signals import RED, YELLOW
 from benchmark.sim.town import TownError, load_town, unknown
 from benchmark.sim.weather import get_weather
@@ -36,15 +36,19 @@ class UrbanDrivingEnv(gym.Env):
 
     def __init__(self, town: str = "Town05", weather: str = "ClearNoon", route: int | str = 0,
                  seed: int | None = None, world: WorldConfig | dict | None = None,
-                 max_route_length: float | None = None) -> None:
+                 max_route_length: float | None = None, route_length: float = 1000.0) -> None:
+        """`route` is a route of the town (index or name), or "random": a new random drive of
+        `route_length` metres at every reset, drawn from the reset's seed (data collection)."""
         self.road_map = road_map_of(town)
         self.weather = get_weather(weather)
         names = [r.name for r in self.road_map.town.routes]
-        if isinstance(route, str) and route not in names:
-            raise TownError(unknown("route", route, names))
+        if isinstance(route, str) and route not in names + ["random"]:
+            raise TownError(unknown("route", route, names + ["random"]))
         if isinstance(route, int) and not 0 <= route < len(names):
             raise TownError(f"unknown route {route}; {town} has routes 0-{len(names) - 1}")
-        self.plan: RoutePlan = plan_route(self.road_map, self.road_map.town.route(route), max_route_length)
+        self.route, self.route_length, self.max_route_length = route, route_length, max_route_length
+        self.plan: RoutePlan | None = None if route == "random" else \
+            plan_route(self.road_map, self.road_map.town.route(route), max_route_length)
         self.config = world if isinstance(world, WorldConfig) else WorldConfig(**(world or {}))
         self.seed_value = seed
         self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
@@ -60,6 +64,9 @@ class UrbanDrivingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         seed = self.seed_value if seed is None else seed
+        if self.route == "random":
+            drive = random_route(self.road_map, np.random.default_rng(seed), self.route_length, f"random-{seed}")
+            self.plan = plan_route(self.road_map, drive, self.max_route_length)
         self.world = World(self.road_map, self.plan, self.config, 0 if seed is None else int(seed), self.weather)
         self.metrics = metrics.RouteMetrics(self.plan.length)
         self.collisions = metrics.CollisionFilter()

@@ -26,7 +26,8 @@ class Pedestrian:
     s: float
     speed: float
     end_node: tuple[str, str, str] | None
-    waiting: bool = False
+    waiting: bool = False  # at a kerb, for the signal or a gap
+    blocked: bool = False  # paused this step because a car stands in the way
     jaywalking: bool = False
     after: tuple[int, float, bool] | None = None  # where a jaywalk rejoins the sidewalk
 
@@ -36,8 +37,8 @@ class Pedestrian:
 
     @property
     def velocity(self) -> np.ndarray:
-        if self.waiting:
-            return np.zeros(2)
+        if self.waiting or self.blocked:
+            return np.zeros(2)  # drivers then see where the person stands, not where they would walk
         h = self.path.heading_at(min(self.s, self.path.length))
         return self.speed * np.array([np.cos(h), np.sin(h)])
 
@@ -84,7 +85,8 @@ class Crowd:
                 continue
             p.waiting = False
             ahead = p.path.position(min(p.s + 0.8, p.path.length), 0)
-            if len(circles) and np.min(np.abs(circles - ahead).max(axis=1)) < 1.6:
+            p.blocked = bool(len(circles) and np.min(np.abs(circles - ahead).max(axis=1)) < 1.6)
+            if p.blocked:
                 continue  # a car stands in the way: wait for it rather than walk into it
             p.s += p.speed * dt
             if p.s >= p.path.length:
@@ -116,10 +118,8 @@ class Crowd:
         if w.kind != "crosswalk":
             return True
         crossing = p.path.length / p.speed + 2.0
-        if w.junction in world.signals.plans:
-            now = world.signals.state(w.junction, w.arm)
-            return now in (None, "red") and world.signals.state_at(w.junction, w.arm, crossing) in (None, "red") \
-                and self.road_clear(p, world, horizon=0.0, distance=3.0)
+        if w.junction in world.signals.plans and world.road_map.arms[w.junction][w.arm].signal_group is not None:
+            return world.signals.walk(w.junction, w.arm, crossing) and self.road_clear(p, world, 0.0, distance=3.0)
         return self.road_clear(p, world, horizon=3.0)
 
     def road_clear(self, p: Pedestrian, world, horizon: float, distance: float = 6.0) -> bool:

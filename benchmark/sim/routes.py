@@ -104,6 +104,29 @@ def _shorten(road_map: RoadMap, plan: RoutePlan, max_length: float) -> RoutePlan
     return RoutePlan(plan.name, keep + _tail(road_map, keep[-1]), plan.start_s, reference, reference.length)
 
 
+def random_route(road_map: RoadMap, rng: np.random.Generator, length: float, name: str = "random") -> Route:
+    """A random drive through the town graph of about `length` metres, as the paper's data
+    collection randomises routes: a random road, then a random turn at every junction."""
+    town = road_map.town
+    edges = [(r.start, r.end) for r in town.roads if r.forward] + [(r.end, r.start) for r in town.roads if r.backward]
+    exits: dict[str, list[str]] = {}
+    for a, b in edges:
+        exits.setdefault(a, []).append(b)
+    a, b = edges[int(rng.integers(len(edges)))]
+    path, total = [a, b], float(np.linalg.norm(np.subtract(town.junctions[b].pos, town.junctions[a].pos)))
+    while total < length:
+        here = path[-1]
+        through = road_map.network.graph.get(f"{here}<{path[-2]}", {})
+        options = [c for c in exits.get(here, []) if c != path[-2]
+                   and (town.junctions[here].type == "roundabout" or f"{here}>{c}" in through)]
+        if not options:
+            break
+        nxt = options[int(rng.integers(len(options)))]
+        total += float(np.linalg.norm(np.subtract(town.junctions[nxt].pos, town.junctions[path[-1]].pos)))
+        path.append(nxt)
+    return Route(name, tuple(path), start_s=5.0, end_s=20.0)
+
+
 def _tail(road_map: RoadMap, last: LaneIndex) -> list[LaneIndex]:
     """A lane beyond the route's end, so that a car can drive past the finish line."""
     succ = road_map.successors.get(last, [])

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 GREEN, YELLOW, RED = "green", "yellow", "red"
+WALK_SECONDS = 6.0
 
 
 @dataclass(frozen=True)
@@ -25,6 +26,13 @@ class SignalPlan:
     @property
     def cycle(self) -> float:
         return self.groups * (self.green + self.yellow + self.all_red)
+
+    def red_elapsed(self, group: int, time: float) -> float | None:
+        """Seconds since `group` turned red, None while it is green or yellow."""
+        if self.state(group, time) != RED:
+            return None
+        t = (time + self.offset) % self.cycle - group * (self.green + self.yellow + self.all_red)
+        return (t - self.green - self.yellow) % self.cycle
 
     def state(self, group: int, time: float) -> str:
         t = (time + self.offset) % self.cycle - group * (self.green + self.yellow + self.all_red)
@@ -58,8 +66,10 @@ class Signals:
         group = self.arms[junction][arm].signal_group
         return None if group is None else plan.state(group, self.time)
 
-    def state_at(self, junction: str, arm: str, ahead: float) -> str | None:
-        """The light `ahead` seconds from now."""
-        plan = self.plans.get(junction)
-        group = self.arms[junction][arm].signal_group if plan else None
-        return None if group is None else plan.state(group, self.time + ahead)
+    def walk(self, junction: str, arm: str, crossing: float) -> bool:
+        """Pedestrians may start across `arm`: its traffic turned red less than WALK_SECONDS ago
+        (the walk signal; then "don't walk") and stays red for the whole `crossing` time."""
+        plan = self.plans[junction]
+        group = self.arms[junction][arm].signal_group
+        elapsed = plan.red_elapsed(group, self.time)
+        return elapsed is not None and elapsed < WALK_SECONDS and plan.state(group, self.time + crossing) == RED

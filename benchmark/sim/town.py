@@ -37,7 +37,7 @@ class Junction:
     major: tuple[str, ...] = ()
     radius: float = 12.0
     offset: float = 0.0
-    green: float = 10.0
+    green: float = 20.0
     yellow: float = 3.0
     all_red: float = 2.0
     crosswalks: bool = True

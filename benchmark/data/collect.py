@@ -1,0 +1,162 @@
+"""Expert data collection to shards, in parallel and resumable.
+
+python -m benchmark.collect --profile {ci,small,paper} --out DIR [--workers N]
+
+The expert drives random routes in the train towns and weathers with random traffic, as the
+paper's collection does. Each episode becomes one shard: a folder of .npy arrays (uint8 images
+and labels, memory-mappable), written under a temporary name and renamed when complete, so a
+killed run leaves no half-written shard and a rerun skips finished ones. Shards live under
+DIR/<hash of the data config>/ with a manifest; episodes are filtered as the released code does
+(normalised reward < 0.6, or a collision, which background traffic caused).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing as mp
+import os
+import shutil
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from benchmark.sensors.suite import SensorConfig, make_urban_env
+from benchmark.sim.expert import Expert
+from benchmark.sim.world import WorldConfig
+
+TRAIN_TOWNS = ("Town01", "Town03", "Town04", "Town06")
+MIN_NORM_REWARD = 0.6
+
+
+@dataclass(frozen=True)
+class DataConfig:
+    """What is collected; its hash names the data set, so changing any field makes a new one."""
+
+    towns: tuple[str, ...] = TRAIN_TOWNS
+    weathers: tuple[str, ...] = ("ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset")
+    episodes: int = 64
+    frames: int = 200  # per episode, at the agent's 5 Hz
+    route_length: float = 1500.0  # m of random route (longer than frames need)
+    seed: int = 0
+    world: WorldConfig = field(default_factory=WorldConfig)
+    sensors: SensorConfig = field(default_factory=SensorConfig)
+
+    def digest(self) -> str:
+        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+def episode_settings(cfg: DataConfig, index: int) -> tuple[str, str, int]:
+    """Town, weather and seed of episode `index`: towns and weathers cycle, seeds are unique."""
+    town = cfg.towns[index % len(cfg.towns)]
+    weather = cfg.weathers[(index // len(cfg.towns)) % len(cfg.weathers)]
+    return town, weather, cfg.seed * 1_000_003 + index
+
+
+def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
+    """Drive one episode with the expert and write its shard; returns its manifest entry."""
+    town, weather, seed = episode_settings(cfg, index)
+    env = make_urban_env(town=town, weather=weather, route="random", seed=seed, world=cfg.world,
+                         sensors=cfg.sensors, route_length=cfg.route_length)
+    obs, _ = env.reset(seed=seed)
+    expert = Expert()
+    frames: dict[str, list[np.ndarray]] = {k: [] for k in obs}
+    frames["action"] = []
+    collided, steps = False, 0
+    info: dict = {}
+    for steps in range(1, cfg.frames + 1):
+        action = expert(env.unwrapped.world)
+        for k, v in obs.items():
+            frames[k].append(v)
+        frames["action"].append(action)
+        obs, _, term, trunc, info = env.step(action)
+        collided |= any(e["type"].startswith("collision") for e in info["events"])
+        if term or trunc:
+            break
+    result = env.unwrapped.result()
+    entry = {"index": index, "town": town, "weather": weather, "seed": seed, "frames": steps,
+             "norm_reward": result["norm_reward"], "collision": collided}
+    if result["norm_reward"] < MIN_NORM_REWARD or collided or steps < 2:
+        entry["rejected"] = "norm_reward < 0.6" if not collided else "collision"
+        _write_json(root / f"rejected-{index:05d}.json", entry)
+        return entry
+    tmp = root / f".tmp-{index:05d}-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    for k, v in frames.items():
+        np.save(tmp / f"{k}.npy", np.stack(v))
+    _write_json(tmp / "episode.json", entry)
+    os.replace(tmp, root / f"shard-{index:05d}")  # atomic: a shard exists whole or not at all
+    return entry
+
+
+def _write_json(path: Path, data: dict) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(json.dumps(data, indent=1))
+    os.replace(tmp, path)
+
+
+def done_entries(root: Path) -> dict[int, dict]:
+    """Episodes already finished: complete shards and recorded rejections."""
+    done = {}
+    for p in root.glob("shard-*/episode.json"):
+        entry = json.loads(p.read_text())
+        done[entry["index"]] = entry
+    for p in root.glob("rejected-*.json"):
+        entry = json.loads(p.read_text())
+        done[entry["index"]] = entry
+    return done
+
+
+def _work(args: tuple[DataConfig, int, str]) -> dict:
+    cfg, index, root = args
+    return collect_episode(cfg, index, Path(root))
+
+
+def collect(cfg: DataConfig, out: Path, workers: int | None = None, quiet: bool = False) -> Path:
+    """Collect every missing episode of `cfg` under out/<digest>; returns that folder."""
+    root = Path(out) / cfg.digest()
+    root.mkdir(parents=True, exist_ok=True)
+    for stale in root.glob(".tmp-*"):
+        shutil.rmtree(stale, ignore_errors=True)  # left by a killed run
+    _write_json(root / "config.json", {"digest": cfg.digest(), "config": asdict(cfg)})
+    done = done_entries(root)
+    todo = [i for i in range(cfg.episodes) if i not in done]
+    if not todo:
+        if not quiet:
+            print(f"nothing to do: all {cfg.episodes} episodes of {root} are collected")
+        write_manifest(cfg, root)
+        return root
+    workers = workers or os.cpu_count() or 1
+    start = time.perf_counter()
+    frames = 0
+    bar = tqdm(total=len(todo), desc="collect", unit="episode", disable=quiet)
+    jobs = [(cfg, i, str(root)) for i in todo]
+    if workers == 1:
+        results = map(_work, jobs)
+    else:
+        pool = mp.get_context("spawn").Pool(workers)
+        results = pool.imap_unordered(_work, jobs)
+    for entry in results:
+        frames += entry["frames"]
+        bar.update(1)
+        bar.set_postfix(frames_per_s=f"{frames / (time.perf_counter() - start):.1f}")
+    bar.close()
+    if workers != 1:
+        pool.close()
+        pool.join()
+    write_manifest(cfg, root)
+    return root
+
+
+def write_manifest(cfg: DataConfig, root: Path) -> dict:
+    entries = sorted(done_entries(root).values(), key=lambda e: e["index"])
+    manifest = {"digest": cfg.digest(), "episodes": cfg.episodes,
+                "shards": [f"shard-{e['index']:05d}" for e in entries if "rejected" not in e],
+                "frames": sum(e["frames"] for e in entries if "rejected" not in e),
+                "rejected": [e for e in entries if "rejected" in e]}
+    _write_json(root / "manifest.json", manifest)
+    return manifest

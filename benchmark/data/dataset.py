@@ -1,0 +1,63 @@
+"""Windows of T consecutive frames (5 Hz) from collected shards, for training.
+
+Shards are folders of .npy arrays; they are memory-mapped, so a window costs a few slices of
+uint8 arrays and loading is never the training bottleneck. A corrupt or truncated shard is
+named in the error, not silently skipped.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.data import Dataset
+
+FIELDS = ("image", "route_map", "speed", "action", "bev", "centre", "offset", "lidar")
+
+
+class ShardError(RuntimeError):
+    """A shard that cannot be read as collected."""
+
+
+def load_shard(path: Path, fields: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Memory-map a shard's arrays; all must have the episode's frame count."""
+    try:
+        entry = json.loads((path / "episode.json").read_text())
+        arrays = {f: np.load(path / f"{f}.npy", mmap_mode="r") for f in fields if (path / f"{f}.npy").exists()}
+    except (OSError, ValueError) as err:
+        raise ShardError(f"shard {path} is corrupt or truncated: {err}") from err
+    for name, a in arrays.items():
+        if len(a) != entry["frames"]:
+            raise ShardError(f"shard {path}: {name}.npy has {len(a)} frames, episode.json says {entry['frames']}")
+    return arrays
+
+
+class SequenceDataset(Dataset):
+    """Item i: a dict of tensors (T, ...) for one window; images as uint8 (T, 3, H, W)."""
+
+    def __init__(self, root: str | Path, sequence_length: int, stride: int | None = None,
+                 fields: tuple[str, ...] = FIELDS, shards: list[str] | None = None) -> None:
+        root = Path(root)
+        manifest = json.loads((root / "manifest.json").read_text())
+        self.shards = [load_shard(root / name, fields) for name in (shards or manifest["shards"])]
+        self.T = sequence_length
+        stride = stride or sequence_length
+        self.index = [(k, start) for k, shard in enumerate(self.shards)
+                      for start in range(0, len(next(iter(shard.values()))) - sequence_length + 1, stride)]
+        if not self.index:
+            raise ShardError(f"{root}: no episode has {sequence_length} frames")
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        k, start = self.index[i]
+        out = {}
+        for name, array in self.shards[k].items():
+            window = torch.from_numpy(np.array(array[start:start + self.T]))  # a copy: memmaps are read-only
+            if name == "image":
+                window = window.permute(0, 3, 1, 2)  # (T, H, W, 3) -> (T, 3, H, W)
+            out[name] = window
+        return out

@@ -1,0 +1,54 @@
+"""Collection is resumable: a second run does nothing, a SIGKILLed run leaves no half shard and
+completes on restart, and every shard loads into the sequence dataset."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from benchmark.data.collect import collect
+from benchmark.data.dataset import SequenceDataset, ShardError, load_shard
+from benchmark.profiles import get_profile
+
+TINY = replace(get_profile("ci").data, episodes=4, frames=25)
+RUN = ("import sys; from dataclasses import replace; from benchmark.data.collect import collect; "
+       "from benchmark.profiles import get_profile; "
+       "collect(replace(get_profile('ci').data, episodes=4, frames=25), sys.argv[1], workers=1, quiet=True)")
+
+
+def test_kill_and_resume(tmp_path, capsys):
+    proc = subprocess.Popen([sys.executable, "-c", RUN, str(tmp_path)], env={**os.environ, "OMP_WAIT_POLICY": "PASSIVE"})
+    root = tmp_path / TINY.digest()
+    deadline = time.time() + 120
+    while time.time() < deadline and not list(root.glob("shard-*")):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    finished_before = len(list(root.glob("shard-*")))
+    assert finished_before < TINY.episodes, "the run finished before it could be killed"
+    collect(TINY, tmp_path, workers=1, quiet=True)
+    manifest = json.loads((root / "manifest.json").read_text())
+    assert len(manifest["shards"]) + len(manifest["rejected"]) == TINY.episodes
+    assert not list(root.glob(".tmp-*"))
+    for shard in manifest["shards"]:
+        assert len(load_shard(root / shard, ("image", "action", "bev"))["image"]) == 25
+    collect(TINY, tmp_path, workers=1)
+    assert "nothing to do" in capsys.readouterr().out
+    data = SequenceDataset(root, sequence_length=4)
+    item = data[len(data) - 1]
+    assert item["image"].shape == (4, 3, 40, 104) and item["action"].shape == (4, 2)
+
+
+def test_truncated_shard_is_named(tmp_path):
+    root = collect(replace(TINY, episodes=1), tmp_path, workers=1, quiet=True)
+    shard = next(root.glob("shard-*"))
+    data = (shard / "action.npy").read_bytes()
+    (shard / "action.npy").write_bytes(data[: len(data) // 2])
+    with pytest.raises(ShardError, match=str(shard.name)):
+        SequenceDataset(root, sequence_length=4)
