@@ -1,52 +1,42 @@
 """The three scales, one code path: `ci` (minutes on 2 cores), `small` (the default, a laptop
-CPU), `paper` (the paper's sizes). Each stage reads its part of a profile."""
+CPU), `paper` (the paper's sizes). A profile is one hydra file (benchmark/conf/profile/); this
+module builds the typed configs of the world, sensors and data from it."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
+from functools import lru_cache
 
+from omegaconf import DictConfig
+
+from benchmark.config import CONF_DIR, build, compose
 from benchmark.data.collect import DataConfig
-from benchmark.sensors.bev import BevConfig
-from benchmark.sensors.camera import CameraConfig
-from benchmark.sensors.lidar import LidarConfig
-from benchmark.sensors.route_map import RouteMapConfig
 from benchmark.sensors.suite import SensorConfig
 from benchmark.sim.town import TownError, unknown
 from benchmark.sim.world import WorldConfig
+
+PROFILE_NAMES = tuple(sorted(p.stem for p in (CONF_DIR / "profile").glob("*.yaml")))
 
 
 @dataclass(frozen=True)
 class Profile:
     name: str
-    world: WorldConfig = field(default_factory=WorldConfig)
-    sensors: SensorConfig = field(default_factory=SensorConfig)
-    data: DataConfig = field(default_factory=DataConfig)
-    max_route_length: float | None = None  # evaluation routes are cut to this length (m)
+    world: WorldConfig
+    sensors: SensorConfig
+    data: DataConfig
+    max_route_length: float | None  # evaluation routes are cut to this length (m)
 
 
-def _profile(name: str, world: WorldConfig, sensors: SensorConfig, episodes: int, frames: int,
-             max_route_length: float | None) -> Profile:
-    return Profile(name, world, sensors, DataConfig(episodes=episodes, frames=frames, world=world, sensors=sensors),
-                   max_route_length)
+def profile_from(cfg: DictConfig) -> Profile:
+    """The typed profile of a composed config."""
+    world = build(WorldConfig, cfg.world, "world")
+    sensors = build(SensorConfig, cfg.sensors, "sensors")
+    data = replace(build(DataConfig, cfg.data, "data"), world=world, sensors=sensors)
+    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length)
 
 
-# The BEV always spans the paper's 38.4 m (6.4 m behind the ego, 32 m ahead); coarser grids
-# for the smaller profiles, as the decoder's output shrinks with them.
-PROFILES = {
-    "ci": _profile("ci", WorldConfig(radius=50.0, traffic_scale=0.6),
-                   SensorConfig(CameraConfig.at_resolution(75, 120), BevConfig(24, 1.6, 6.4, sigma=1.0),
-                                RouteMapConfig(32, 1.5, 8.0, 3.0), LidarConfig(size=16, resolution=2.0, azimuths=180)),
-                   episodes=8, frames=40, max_route_length=250.0),
-    "small": _profile("small", WorldConfig(radius=60.0),
-                      SensorConfig(CameraConfig.at_resolution(150, 240), BevConfig(48, 0.8, 6.4, sigma=1.0),
-                                   RouteMapConfig(), LidarConfig(size=32, resolution=1.0)),
-                      episodes=128, frames=200, max_route_length=600.0),
-    "paper": _profile("paper", WorldConfig(radius=80.0), SensorConfig(), episodes=2900, frames=200,
-                      max_route_length=None),
-}
-
-
+@lru_cache(maxsize=None)
 def get_profile(name: str) -> Profile:
-    if name not in PROFILES:
-        raise TownError(unknown("profile", name, list(PROFILES)))
-    return PROFILES[name]
+    if name not in PROFILE_NAMES:
+        raise TownError(unknown("profile", name, list(PROFILE_NAMES)))
+    return profile_from(compose([f"profile={name}"]))

@@ -8,9 +8,10 @@ looks their class up in the ground raster (`benchmark.sensors.ground`). Vehicles
 static obstacles and traffic lights are boxes; every box is intersected (slab test) with the rays
 of its screen bounding box only, and the nearest hit per pixel wins (a z-buffer).
 
-Weathers (`benchmark.sim.weather`) set the sun (altitude, colour), the sky (gradient, cloud
-cover), ambient and direct light, fog and haze that grow with depth, wet roads (darker, reflecting
-the sky, with puddles), rain streaks and sensor noise. Streaks and noise are drawn from a generator
+Weathers (`benchmark.sim.weather`) set the sun (altitude, colour; boxes cast shadows on the ground
+when the sun is out), the sky (gradient, cloud cover), ambient and direct light (faces are shaded
+by their orientation to the sun), fog and haze that grow with depth, wet roads (darker, reflecting
+the sky and the sun, with puddles), rain streaks and sensor noise. Streaks and noise are drawn from a generator
 seeded by the world's seed and tick, so the same world state gives the same image bytes.
 
 Frames: ego x forward, y left, z up (z = 0 on the ground); camera OpenCV style, x right, y down,
@@ -296,7 +297,7 @@ class CameraRenderer:
         self.c_py = (d[:nc, 1] * dist * (4 / 60.0)).astype(np.float32)
         self.c_fade = _smoothstep(0.01, 0.12, dz[:nc]).astype(np.float32)
         rng = np.random.default_rng(2024)
-        self.noise_tile = rng.standard_normal((h + 16, w + 16, 3)).astype(np.float32)
+        self.noise_tile = rng.standard_normal((3, h + 16, w + 16)).astype(np.float32)
         self._looks: dict = {}
         self._lights = self._light_boxes(road_map)
 
@@ -313,33 +314,37 @@ class CameraRenderer:
                 "head": np.array([d / 2, wd / 2, POLE_HEIGHT, POLE_HEIGHT + ht])}
 
     def _weather_arrays(self, weather) -> tuple[_Look, dict]:
-        """What depends on the weather and the config only, computed once per pair."""
+        """What depends on the weather and the config only, computed once per pair. Colours are
+        planar, (3, pixels): numpy broadcasts a per-pixel factor over long rows much faster."""
         if weather not in self._looks:
+            if len(self._looks) >= 4:  # about 11 MB each at 320 x 832: keep the last few
+                self._looks.pop(next(iter(self._looks)))
             look = _look(weather)
             n = self.n_sky
             haze = float(1 - np.exp(-look.beta * 600))
-            hz = (haze * (1 - self.sky_el))[:, None]
-            grad = _lerp(look.horizon, look.zenith, self.sky_el[:, None])
+            hz = haze * (1 - self.sky_el)
+            grad = _lerp(look.horizon[:, None], look.zenith[:, None], self.sky_el[None])
             fog = np.maximum(1 - np.exp(-look.beta * self.g_t), self.g_fade).astype(np.float32)
             dz = self.rays[n:, 2]
             q = np.arange(256) / 255.0  # the smooth noise, quantised
+            up = np.sqrt(np.clip(-dz, 0, 1))[None]
             self._looks[weather] = (look, {
-                "sky": (grad * (1 - hz) + look.horizon * hz).astype(np.float32),
-                "sky_disc": (look.disc * (1 - hz[:, 0])).astype(np.float32),
-                "keep": (1 - fog)[:, None],
+                "sky": (grad * (1 - hz) + look.horizon[:, None] * hz).astype(np.float32),
+                "sky_disc": (look.disc * (1 - hz)).astype(np.float32),
+                "keep": (1 - fog).astype(np.float32),
                 "fog": fog,
-                "fog_h": (fog[:, None] * look.horizon).astype(np.float32),
-                "refl_sky": (_lerp(look.horizon, look.zenith, np.sqrt(np.clip(-dz, 0, 1))[:, None]) *
+                "fog_h": (fog[None] * look.horizon[:, None]).astype(np.float32),
+                "refl_sky": (_lerp(look.horizon[:, None], look.zenith[:, None], up) *
                              (0.85 - 0.3 * look.rain)).astype(np.float32),
                 "refl_a": (0.4 * look.wet * np.minimum(2 * self.g_fresnel + 0.1, 1)).astype(np.float32),
                 "refl_b": (0.9 * self.g_fresnel).astype(np.float32),
-                "palette": (look.albedo * (look.ambient + look.direct * max(float(look.sun[2]), 0.0))).astype(
-                    np.float32),
-                "shadow": ((look.albedo * look.ambient).astype(np.float32)
+                "palette": np.ascontiguousarray(
+                    (look.albedo * (look.ambient + look.direct * max(float(look.sun[2]), 0.0))).T, np.float32),
+                "shadow": (np.ascontiguousarray((look.albedo * look.ambient).T, np.float32)
                            if float(look.direct.max()) * look.sun[2] > 0.08 and look.sun[2] > 0.05 else None),
                 "noise": (self.noise_tile * np.float32(look.noise / 255.0)),
                 "cloud_cover": _smoothstep(1 - look.cloud - 0.12, 1 - look.cloud + 0.18, q).astype(np.float32),
-                "cloud_shade": ((0.85 + 0.15 * q)[:, None] * look.cloud_colour).astype(np.float32),
+                "cloud_shade": np.ascontiguousarray(((0.85 + 0.15 * q)[:, None] * look.cloud_colour).T, np.float32),
                 "puddle": _smoothstep(1 - 0.35 * look.wet, 1.02 - 0.35 * look.wet, q).astype(np.float32),
             })
         return self._looks[weather]
@@ -355,27 +360,27 @@ class CameraRenderer:
         c32, s32 = np.float32(c), np.float32(s)
         sun_e = np.array([look.sun[0] * c + look.sun[1] * s, -look.sun[0] * s + look.sun[1] * c, look.sun[2]],
                          np.float32)
-        sc = look.sun_colour
+        sc = look.sun_colour[:, None]
         cos_sun = self.rays @ sun_e  # (N,)
         halo = np.exp((cos_sun - 1) * np.float32(6.0)) * np.float32(look.glow)  # sun halo, sky and haze
         n = self.n_sky
-        img = np.empty((h * w, 3), np.float32)
+        img = np.empty((3, h * w), np.float32)
         grain_tex, smooth, smooth_u8 = _textures()
         # Sky: gradient with haze, sun halo and disc, clouds.
-        sky = img[:n]
-        np.multiply((halo[:n] + pre["sky_disc"] * (cos_sun[:n] > 0.99985))[:, None], sc, out=sky)
+        sky = img[:, :n]
+        np.multiply(sc, halo[:n] + pre["sky_disc"] * (cos_sun[:n] > 0.99985), out=sky)
         sky += pre["sky"]
         if look.cloud > 0.0 and self.n_cloud:
             nc = self.n_cloud
-            drift = world.time * 0.05
+            drift = getattr(world, "time", 0.0) * 0.05
             i = (self.c_px * c32 - self.c_py * s32 + np.float32((ex / 60.0 + drift) * 4)).astype(np.int64) & 1023
             j = (self.c_px * s32 + self.c_py * c32 + np.float32(ey / 60.0 * 4)).astype(np.int64) & 1023
-            q = smooth_u8[(j << 10) | i]
+            q = smooth_u8[(j << 10) | i].astype(np.intp)
             cov = pre["cloud_cover"][q] * self.c_fade
-            cs = sky[:nc]
-            cs += (np.take(pre["cloud_shade"], q, axis=0) - cs) * cov[:, None]
+            cs = sky[:, :nc]
+            cs += (np.take(pre["cloud_shade"], q, axis=1) - cs) * cov
         # Ground.
-        g = img[n:]
+        g = img[:, n:]
         wx = self.g_x * c32 - self.g_y * s32 + np.float32(ex)
         wy = self.g_x * s32 + self.g_y * c32 + np.float32(ey)
         gr = self.ground
@@ -388,49 +393,48 @@ class CameraRenderer:
             ro, co = row[offroad], col[offroad]
             bright[offroad] += np.float32(0.35) * (smooth[(((ro >> 2) & 1023) << 10) | ((co >> 2) & 1023)] -
                                                    np.float32(0.5))
-        np.multiply(np.take(pre["palette"], cls, axis=0), bright[:, None], out=g)
+        np.multiply(np.take(pre["palette"], cls, axis=1), bright, out=g)
         boxes = self._boxes(world, c, s, ex, ey, heading)
         if boxes is not None and pre["shadow"] is not None:
             shade = self._shadows(boxes, sun_e)
             if len(shade):
-                g[shade] = np.take(pre["shadow"], cls[shade], axis=0) * bright[shade][:, None]
+                g[:, shade] = np.take(pre["shadow"], cls[shade], axis=1) * bright[shade]
         if look.wet > 0:
-            puddle = pre["puddle"][smooth_u8[((row & 1023) << 10) | (col & 1023)]]
+            puddle = pre["puddle"][smooth_u8[((row & 1023) << 10) | (col & 1023)].astype(np.intp)]
             refl = _WETTABLE[cls] * (pre["refl_a"] + pre["refl_b"] * puddle)
-            wet = np.nonzero(refl > 0.004)[0]
             mirror = np.array([sun_e[0], sun_e[1], -sun_e[2]], np.float32)
-            ms = np.take(self.rays[n:], wet, axis=0) @ mirror - np.float32(1)
+            ms = self.rays[n:] @ mirror - np.float32(1)
             glint = np.exp(ms * np.float32(6.0)) * np.float32(look.glow * 1.5)
             if look.disc > 0:
                 glint += np.exp(ms * np.float32(400.0)) * np.float32(look.disc * 0.6)
-            target = np.take(pre["refl_sky"], wet, axis=0) + glint[:, None] * sc
-            gw = np.take(g, wet, axis=0)
-            g[wet] = gw + (target - gw) * refl[wet][:, None]
+            g *= 1 - refl
+            g += (pre["refl_sky"] + sc * glint) * refl
         g *= pre["keep"]
         g += pre["fog_h"]
-        g += (pre["fog"] * halo[n:])[:, None] * sc
+        g += sc * (pre["fog"] * halo[n:])
         # Objects.
         label = np.zeros(h * w, np.int32) if labels else None
         self._objects(boxes, img, label, look, sun_e, halo)
         # Rain and sensor noise (deterministic from the world's seed and tick).
-        ticks = int(getattr(world, "ticks", round(world.time * 1000)))
-        rng = np.random.default_rng([int(world.seed) & 0xFFFFFFFF, ticks & 0xFFFFFFFF])
+        ticks = getattr(world, "ticks", None)
+        ticks = int(round(getattr(world, "time", 0.0) * 1000)) if ticks is None else int(ticks)
+        rng = np.random.default_rng([int(getattr(world, "seed", 0)) & 0xFFFFFFFF, ticks & 0xFFFFFFFF])
         if look.rain > 0:
             self._rain(img, look, rng)
         oy, ox = rng.integers(0, 16, size=2)
-        img = img.reshape(h, w, 3)
-        img += pre["noise"][oy:oy + h, ox:ox + w]
+        img = img.reshape(3, h, w)
+        img += pre["noise"][:, oy:oy + h, ox:ox + w]
         np.clip(img, 0.0, 1.0, out=img)
         img *= np.float32(255.0)
-        out = img.astype(np.uint8)
+        out = np.ascontiguousarray(img.astype(np.uint8).transpose(1, 2, 0))
         if labels:
             return out, label.reshape(h, w)
         return out
 
     def _rain(self, img: np.ndarray, look: _Look, rng: np.random.Generator) -> None:
-        """Thin bright streaks, slanted, a tenth of the image high (img is (N, 3) flat)."""
+        """Thin bright streaks, slanted, a tenth of the image high (img is (3, N) planar)."""
         h, w = self.shape
-        n = int(look.rain * h * w / 120)
+        n = int(look.rain * h * w / 200)
         if n == 0:
             return
         length = max(2, h // 10)
@@ -439,11 +443,12 @@ class CameraRenderer:
         k = np.arange(length)
         ys = y0[:, None] + k[None, :]
         idx = ys * w + x0[:, None] + (k * 0.18).astype(np.int64)[None, :]
-        alpha = np.broadcast_to(rng.uniform(0.04, 0.16, n).astype(np.float32)[:, None], idx.shape)
+        alpha = np.broadcast_to(rng.uniform(0.05, 0.2, n).astype(np.float32)[:, None], idx.shape)
         ok = (ys >= 0) & (ys < h)
-        idx, alpha = idx[ok], alpha[ok][:, None]
-        streak = np.float32(0.55) + look.ambient * np.float32(0.5)
-        img[idx] += (streak - img[idx]) * alpha
+        idx, alpha = idx[ok], alpha[ok]
+        streak = (np.float32(0.55) + look.ambient * np.float32(0.5))[:, None]
+        px = img[:, idx]
+        img[:, idx] = px + (streak - px) * alpha
 
     # ------------------------------------------------------------ boxes
     def _gather(self, world, ex: float, ey: float) -> dict[str, np.ndarray] | None:
@@ -463,7 +468,7 @@ class CameraRenderer:
                 continue
             rows.append((x, y, 0.0, PEDESTRIAN_SIZE[0] / 2, PEDESTRIAN_SIZE[1] / 2, 0.0, PEDESTRIAN_SIZE[2], _PED,
                          LABEL_PEDESTRIAN + p.id, 0, 0, 0, p.id))
-        for i, o in enumerate(world.obstacles):
+        for i, o in enumerate(getattr(world, "obstacles", ())):
             x, y = o.position
             if (x - ex) ** 2 + (y - ey) ** 2 > lim2:
                 continue
@@ -668,7 +673,7 @@ class CameraRenderer:
         colour = base * light + emit
         fog = (1 - np.exp(-look.beta * t))[:, None]
         haze = look.horizon + halo[p][:, None] * look.sun_colour
-        img[p] = colour * (1 - fog) + haze * fog
+        img[:, p] = (colour * (1 - fog) + haze * fog).T
         if label is not None:
             label[p] = b["label"][sel][o]
 

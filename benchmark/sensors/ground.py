@@ -4,7 +4,8 @@ The ground of a town is drawn once per process (`ground_raster(town)`, cached by
 PIL's C rasteriser into a uint8 raster of `Ground` classes at `RESOLUTION` m per pixel. Most of a
 town is grass between the streets, so the raster is stored as 256 x 256 pixel tiles and only the
 tiles that hold something other than off-road are kept: memory follows the road area, not the
-town's bounding box (Town06, 1.5 x 0.6 km, fits in about 30 MB at 0.1 m).
+town's bounding box: at 0.1 m Town01 10 MB, Town02 5, Town03 21, Town04 16, Town05 16 and Town06
+(1.5 x 0.6 km, 99 Mpx dense) 23 MB; a town builds in under 0.5 s.
 
 What is drawn, bottom to top: the kerb strip (`SHOULDER` m beside the outer lanes, where parked
 cars stand), the junction boxes (the polygon through the road edges of a junction's arms, so the

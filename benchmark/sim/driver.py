@@ -188,7 +188,10 @@ class Driver:
 
     def control_reason(self, car: Car, world: World, junction: str, arm: str, movement, front: float) -> str | None:
         light = world.signals.state(junction, arm)
-        if light == RED or (light == YELLOW and front > self.commit_distance(car.speed)):
+        # A car already waiting at the line to turn may clear on yellow, as drivers do at a
+        # permissive left when the oncoming flow stops; others stop if they comfortably can.
+        waiting = front < 2.5 and car.speed < 1.0
+        if light == RED or (light == YELLOW and not waiting and front > self.commit_distance(car.speed)):
             return "red_light" if light == RED else "yellow_light"
         if car.map.arms[junction][arm].stop_sign and car.stopped_at != junction:
             if car.speed < 0.1 and front < 4.0:

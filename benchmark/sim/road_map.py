@@ -164,8 +164,9 @@ def build_road_map(town: Town) -> RoadMap:
     radius = {}
     for name, j in town.junctions.items():
         widest = max(max(a.extent_left, a.extent_right) for a in arms[name].values())
-        if j.type == "link":
-            radius[name] = 3.0
+        if j.type == "link":  # a longer transition where the lane count changes
+            counts = {(a.lanes_in, a.lanes_out) for a in arms[name].values()}
+            radius[name] = 3.0 if len({n for pair in counts for n in pair}) == 1 else 15.0
         elif j.type == "end":
             radius[name] = 0.0
         elif j.type == "roundabout":
@@ -254,10 +255,12 @@ def _movements(name: str, j, arms: dict[str, Arm], lanes: dict, add, limit: floa
             if turn == "uturn":
                 continue
             n_in, n_out = arm_in.lanes_in, arm_out.lanes_out
-            pairs = {"straight": [(i, min(i, n_out - 1)) for i in range(n_in)],
-                     "right": [(0, 0)], "left": [(n_in - 1, n_out - 1)]}[turn]
+            # Straight on, lanes pair from the median: a lane drop merges the kerb lanes, an added
+            # lane opens at the kerb. Right turns kerb to kerb, left turns inner to inner.
+            straight = [(i, int(np.clip(i - (n_in - n_out), 0, n_out - 1))) for i in range(n_in)]
+            pairs = {"straight": straight, "right": [(0, 0)], "left": [(n_in - 1, n_out - 1)]}[turn]
             if j.type == "link":
-                pairs = [(i, min(i, n_out - 1)) for i in range(n_in)]
+                pairs = straight
             prio = _movement_priority(j, a, turn, arms)
             for i, o in pairs:
                 p0, h0 = _end_pose(lanes, (f"{a}>{name}", f"{name}<{a}", i), True)
@@ -352,9 +355,9 @@ def _find_conflicts(lanes: dict, info: dict, successors: dict) -> None:
         samples = {i: lanes[i].positions(np.arange(0.0, lanes[i].length, 0.5)) for i in group}
         for x, ix in enumerate(group):
             for iy in group[x + 1:]:
-                if ix[0] == iy[0] or iy in successors[ix] or ix in successors[iy]:
-                    continue  # same start node: they diverge from one lane, the follower rule handles it
                 px, py = samples[ix], samples[iy]
+                if np.linalg.norm(px[0] - py[0]) < 0.5 or iy in successors[ix] or ix in successors[iy]:
+                    continue  # they diverge from one lane (or follow each other): car following handles it
                 d = np.linalg.norm(px[:, None] - py[None], axis=-1)  # (Nx, Ny)
                 close = d < CONFLICT_DISTANCE
                 if not close.any():
@@ -419,12 +422,12 @@ def _walkways(town: Town, pos: dict, arms: dict, radius: dict, centres: dict) ->
     roads_with_walks = {(r.start, r.end) for r in town.roads if r.sidewalks}
     for name, j in town.junctions.items():
         order = sorted(arms[name], key=lambda n: arms[name][n].angle)
-        walkable = [n for n in order if (name, n) in roads_with_walks or (n, name) in roads_with_walks]
-        if not walkable:
-            continue
-        for k, nb in enumerate(walkable):
-            nxt = walkable[(k + 1) % len(walkable)]
-            if len(walkable) > 1:
+        walkable = {n for n in order if (name, n) in roads_with_walks or (n, name) in roads_with_walks}
+        for k, nb in enumerate(order):
+            if nb not in walkable:
+                continue
+            nxt = order[(k + 1) % len(order)]
+            if nxt != nb and nxt in walkable:  # only round a corner: never across an arm without sidewalks
                 a, b = (name, nb, "+"), (name, nxt, "-")
                 walk.append(Walkway(a, b, np.stack([node_pos[a], node_pos[b]]), "corner", name))
             if j.type in ("signalised", "priority", "roundabout") and j.crosswalks:

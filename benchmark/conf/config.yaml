@@ -1,0 +1,10 @@
+# The composed config of every stage: python -m benchmark.train model=mile profile=small seed=0 out=DIR
+defaults:
+  - model: mile
+  - train: default
+  - profile: small
+  - _self_
+
+seed: 0
+out: null  # run folder (checkpoints, metrics log); default: .cache/runs/<model>-<profile>-<seed>
+data_root: .cache/data  # collected shards (never committed)

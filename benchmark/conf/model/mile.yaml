@@ -1,0 +1,39 @@
+# MILE at the paper's sizes (REFERENCE section 2); profiles shrink it.
+name: mile
+encoder:
+  widths: [64, 128, 256, 512]
+  feature_channels: 64
+  embedding: 512
+  route_channels: 16
+  speed_channels: 16
+  bev_widths: [64, 128, 256, 512]
+  lift: true
+lift:
+  depth_min: 1.0
+  depth_max: 37.0
+  depth_bins: 37
+  top_k: 10
+  grid: 48
+  resolution: 0.8
+  behind: 6.4
+rssm:
+  hidden: 1024
+  state: 512
+  action_embedding: 64
+  observation_dropout: 0.15
+  spatial: null
+decoder:
+  channels: [512, 512, 512, 512, 256, 128]
+losses:
+  action: 1.0
+  segmentation: 0.1
+  segmentation_top_k: 0.25
+  class_weights: [1.0, 1.0, 1.0, 2.0, 3.0, 1.0, 1.0, 1.0]
+  centre: 20.0
+  offset: 0.01
+  kl: 0.001
+  kl_balancing: 0.75
+  image: 0.0
+policy_width: null
+recurrent: true
+squeeze: 1024

@@ -1,0 +1,139 @@
+"""Observation encoder: image -> stride-8 features and depth -> lift-splat -> BEV, with the route
+map and speed broadcast onto it -> a BEV ResNet that compresses to the embedding x_t.
+
+`no 3D lifting` (an ablation) encodes the image straight to the embedding instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from benchmark.models.blocks import ResNet
+from benchmark.models.lift_splat import LiftConfig, LiftSplat
+
+SPEED_SCALE = 5.0  # m/s: speeds are divided by this before embedding, as the released code
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    widths: tuple[int, ...] = (64, 128, 256, 512)  # ResNet-18 stage widths
+    feature_channels: int = 64  # lifted feature channels
+    embedding: int = 512  # x_t
+    route_channels: int = 16
+    speed_channels: int = 16
+    bev_widths: tuple[int, ...] = (64, 128, 256, 512)
+    lift: bool = True  # False: the "no 3D" ablation
+    spatial: tuple[int, int, int] | None = None  # (C, H, W) latent grid instead of a vector
+
+
+class ImageEncoder(nn.Module):
+    """ResNet features at strides 8, 16, 32 fused at stride 8; heads for features and depth."""
+
+    def __init__(self, cfg: EncoderConfig, depth_bins: int) -> None:
+        super().__init__()
+        self.backbone = ResNet(3, cfg.widths)
+        fuse = cfg.widths[2]
+        self.lateral = nn.ModuleList(nn.Conv2d(w, fuse, 1) for w in cfg.widths[1:])
+        self.head = nn.Sequential(nn.Conv2d(fuse, fuse, 3, padding=1, bias=False), nn.BatchNorm2d(fuse),
+                                  nn.ReLU(inplace=True), nn.Conv2d(fuse, fuse, 3, padding=1, bias=False),
+                                  nn.BatchNorm2d(fuse), nn.ReLU(inplace=True),
+                                  nn.Conv2d(fuse, cfg.feature_channels + depth_bins, 1))
+        self.feature_channels = cfg.feature_channels
+
+    def forward(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """image (B, 3, H, W) in [0, 1] -> features (B, C, H/8, W/8), depth probs (B, D, H/8, W/8)."""
+        _, s8, s16, s32 = self.backbone(image)
+        x = self.lateral[0](s8)
+        for lat, f in zip(self.lateral[1:], (s16, s32)):
+            x = x + F.interpolate(lat(f), size=x.shape[-2:], mode="bilinear", align_corners=False)
+        out = self.head(x)
+        features, depth = out.split([self.feature_channels, out.shape[1] - self.feature_channels], dim=1)
+        return features, depth.softmax(dim=1)
+
+
+class RouteEncoder(nn.Module):
+    """The route map (B, 1, R, R) to a small vector."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.net = nn.Sequential(nn.Conv2d(1, 16, 5, 2, 2), nn.ReLU(inplace=True), nn.Conv2d(16, 32, 5, 2, 2),
+                                 nn.ReLU(inplace=True), nn.Conv2d(32, channels, 3, 2, 1), nn.AdaptiveAvgPool2d(1))
+
+    def forward(self, route: torch.Tensor) -> torch.Tensor:
+        return self.net(route).flatten(1)  # (B, channels)
+
+
+class Flatten(nn.Module):
+    """The last BEV (or image) feature map to the embedding with one linear layer, as the released code."""
+
+    def __init__(self, channels: int, cells: int, embedding: int) -> None:
+        super().__init__()
+        self.fc = nn.Linear(channels * cells, embedding)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.fc(x.flatten(1))
+
+
+class ObservationEncoder(nn.Module):
+    def __init__(self, cfg: EncoderConfig, lift: LiftConfig, K: np.ndarray, M: np.ndarray,
+                 image_shape: tuple[int, int]) -> None:
+        super().__init__()
+        self.cfg, self.lift_cfg = cfg, lift
+        self.route = RouteEncoder(cfg.route_channels)
+        self.speed = nn.Sequential(nn.Linear(1, cfg.speed_channels), nn.ReLU(inplace=True),
+                                   nn.Linear(cfg.speed_channels, cfg.speed_channels))
+        h, w = image_shape
+        if cfg.lift:
+            self.image = ImageEncoder(cfg, lift.depth_bins)
+            self.splat = LiftSplat(lift, K, M, (h // 8, w // 8))
+            c_in = cfg.feature_channels + cfg.route_channels + cfg.speed_channels
+            if cfg.spatial is None:
+                # Downsample the BEV 8x only (48 -> 6 cells a side), so the flattened map keeps layout.
+                self.bev = ResNet(c_in, cfg.bev_widths, stem_stride=2, strides=(1, 2, 2, 1))
+                cells = int(np.ceil(lift.grid / 8)) ** 2
+                self.out = Flatten(cfg.bev_widths[-1], cells, cfg.embedding)
+            else:
+                self.bev = _SpatialBev(c_in, lift.grid, cfg.spatial)
+        else:
+            self.image_only = ResNet(3, cfg.widths)
+            cells = int(np.ceil(h / 32)) * int(np.ceil(w / 32))
+            self.out = Flatten(cfg.widths[-1], cells, cfg.embedding - cfg.route_channels - cfg.speed_channels)
+
+    def forward(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+        """image (B, 3, H, W) uint8-scaled to [0, 1], route (B, 1, R, R), speed (B, 1) m/s ->
+        embedding (B, E) or, with a spatial latent, (B, C, H', W')."""
+        r = self.route(route)  # (B, Cr)
+        m = self.speed(speed / SPEED_SCALE)  # (B, Cs)
+        if not self.cfg.lift:
+            x = self.out(self.image_only(image)[-1])
+            return torch.cat([x, r, m], dim=1)
+        features, depth = self.image(image)
+        bev = self.splat(features, depth)  # (B, C, G, G)
+        g = bev.shape[-1]
+        extra = torch.cat([r, m], dim=1)[:, :, None, None].expand(-1, -1, g, g).to(bev.dtype)
+        x = torch.cat([bev, extra], dim=1)
+        if self.cfg.spatial is not None:
+            return self.bev(x)
+        return self.out(self.bev(x)[-1])
+
+
+class _SpatialBev(nn.Module):
+    """For spatial latent states: BEV features downsampled to the latent grid (C, H, W)."""
+
+    def __init__(self, c_in: int, grid: int, spatial: tuple[int, int, int]) -> None:
+        super().__init__()
+        c, h, _ = spatial
+        layers, channels, size = [], c_in, grid
+        while size > h:
+            layers += [nn.Conv2d(channels, 2 * c, 3, 2, 1), nn.BatchNorm2d(2 * c), nn.ReLU(inplace=True)]
+            channels, size = 2 * c, (size + 1) // 2
+        layers += [nn.Conv2d(channels, c, 3, 1, 1)]
+        self.net = nn.Sequential(*layers)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.net(x)

@@ -1,0 +1,70 @@
+"""MILE's losses: action L1, top-k class-weighted cross-entropy on BEV segmentation per scale,
+instance centre (MSE) and offset (L1), and the balanced KL between posterior and prior."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+
+from benchmark.models.decoder import SCALES
+from benchmark.models.rssm import Gaussian
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    action: float = 1.0
+    segmentation: float = 0.1  # per scale, times 1/f for the scale 1/f
+    segmentation_top_k: float = 0.25  # fraction of hardest pixels averaged
+    class_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 2.0, 3.0, 1.0, 1.0, 1.0)
+    centre: float = 200.0 * 0.1
+    offset: float = 0.1 * 0.1
+    kl: float = 1e-3
+    kl_balancing: float = 0.75
+    image: float = 0.0  # the optional image decoder's L1 reconstruction
+
+
+def gaussian_kl(p: Gaussian, q: Gaussian) -> torch.Tensor:
+    """KL(p || q) elementwise for diagonal Gaussians."""
+    return torch.log(q.sigma / p.sigma) + (p.sigma**2 + (p.mu - q.mu) ** 2) / (2 * q.sigma**2) - 0.5
+
+
+def kl_balancing(posterior: Gaussian, prior: Gaussian, alpha: float) -> torch.Tensor:
+    """alpha KL(sg(post) || prior) + (1 - alpha) KL(post || sg(prior)): summed over latent dims,
+    averaged over time and batch. Computed in fp32 (bf16 loses the small differences)."""
+    post = Gaussian(posterior.mu.float(), posterior.sigma.float())
+    pri = Gaussian(prior.mu.float(), prior.sigma.float())
+    sg = lambda g: Gaussian(g.mu.detach(), g.sigma.detach())  # noqa: E731
+    kl = alpha * gaussian_kl(sg(post), pri) + (1 - alpha) * gaussian_kl(post, sg(pri))  # (T, B, ...)
+    return kl.flatten(2).sum(-1).mean()
+
+
+def top_k_cross_entropy(logits: torch.Tensor, labels: torch.Tensor, weights: torch.Tensor, k: float) -> torch.Tensor:
+    """Class-weighted cross-entropy averaged over the hardest fraction `k` of pixels."""
+    ce = F.cross_entropy(logits.float(), labels, weight=weights, reduction="none").flatten(1)  # (N, P)
+    n = max(1, int(k * ce.shape[1]))
+    return ce.topk(n, dim=1).values.mean()
+
+
+def downsample_labels(labels: torch.Tensor, f: int) -> torch.Tensor:
+    """Nearest (every f-th pixel, centred) labels for the 1/f head."""
+    return labels[..., f // 2::f, f // 2::f] if f > 1 else labels
+
+
+def bev_losses(outputs: dict[str, list[torch.Tensor]], bev: torch.Tensor, centre: torch.Tensor, offset: torch.Tensor,
+               cfg: LossConfig) -> dict[str, torch.Tensor]:
+    """outputs: heads "segmentation" (N, 8, h, w), "centre" (N, 1, h, w), "offset" (N, 2, h, w) at each scale;
+    labels bev (N, S, S) long, centre (N, S, S) in [0, 1], offset (N, 2, S, S) pixels."""
+    weights = torch.tensor(cfg.class_weights, device=bev.device)
+    seg = centre_loss = offset_loss = bev.new_zeros((), dtype=torch.float32)
+    instance = (bev == 3) | (bev == 4)  # vehicle, pedestrian
+    for k, f in enumerate(SCALES):
+        labels = downsample_labels(bev, f)
+        seg = seg + top_k_cross_entropy(outputs["segmentation"][k], labels, weights, cfg.segmentation_top_k) / f
+        if f == 1:
+            centre_loss = F.mse_loss(outputs["centre"][k][:, 0].float(), centre)
+            mask = instance[:, None].expand_as(offset)
+            diff = (outputs["offset"][k].float() - offset).abs()
+            offset_loss = (diff * mask).sum() / mask.sum().clamp(min=1)
+    return {"segmentation": seg, "centre": centre_loss, "offset": offset_loss}

@@ -1,0 +1,127 @@
+"""MILE: the observation encoder (with 3D lifting), the RSSM world model, the policy and the
+BEV decoder, assembled; and its training losses. Each part lives in its own module.
+
+Ablation switches are config fields: `encoder.lift` (no 3D), `recurrent` (single frame, no
+RSSM, T = 1), `losses.kl` = 0 (no prior/posterior matching), `losses.segmentation` = 0 (no
+segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from torch import nn
+
+from benchmark.models.decoder import DecoderConfig, StyleDecoder
+from benchmark.models.encoder import EncoderConfig, ObservationEncoder
+from benchmark.models.lift_splat import LiftConfig
+from benchmark.models.losses import LossConfig, bev_losses, kl_balancing
+from benchmark.models.policy import Policy
+from benchmark.models.rssm import Rssm, RssmConfig
+
+IMAGE_MEAN = (0.485, 0.456, 0.406)
+IMAGE_STD = (0.229, 0.224, 0.225)
+N_CLASSES = 8
+
+
+@dataclass(frozen=True)
+class MileConfig:
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    lift: LiftConfig = field(default_factory=LiftConfig)
+    rssm: RssmConfig = field(default_factory=RssmConfig)
+    decoder: DecoderConfig = field(default_factory=DecoderConfig)
+    losses: LossConfig = field(default_factory=LossConfig)
+    policy_width: int | None = None  # default: the latent size
+    recurrent: bool = True  # False: the single-frame ablation
+    squeeze: int = 1024  # spatial latents: width of the pooled vector the policy and styles see
+
+
+class Mile(nn.Module):
+    def __init__(self, cfg: MileConfig, K: np.ndarray, M: np.ndarray, image_shape: tuple[int, int],
+                 bev_size: int, route_size: int) -> None:
+        super().__init__()
+        self.cfg = cfg
+        spatial = cfg.rssm.spatial
+        enc_cfg = EncoderConfig(**{**cfg.encoder.__dict__, "spatial": spatial})
+        self.encoder = ObservationEncoder(enc_cfg, cfg.lift, K, M, image_shape)
+        self.route_size = route_size
+        if cfg.recurrent:
+            embedding = spatial[0] if spatial else cfg.encoder.embedding
+            self.rssm = Rssm(cfg.rssm, embedding)
+            latent = 2 * spatial[0] if spatial else cfg.rssm.hidden + cfg.rssm.state
+        else:
+            self.rssm = None
+            latent = spatial[0] if spatial else cfg.encoder.embedding
+        if spatial:
+            self.squeeze = nn.Sequential(nn.Conv2d(latent, 64, 3, 2, 1), nn.ReLU(inplace=True),
+                                         nn.AdaptiveAvgPool2d(4), nn.Flatten(), nn.Linear(64 * 16, cfg.squeeze))
+            style = cfg.squeeze
+        else:
+            self.squeeze = None
+            style = latent
+        self.policy = Policy(style, width=cfg.policy_width)
+        heads = {"segmentation": N_CLASSES, "centre": 1, "offset": 2}
+        self.bev_decoder = StyleDecoder(cfg.decoder, style, (bev_size, bev_size), heads,
+                                        spatial=(latent, spatial[1]) if spatial else None)
+        self.image_decoder = StyleDecoder(cfg.decoder, style, image_shape, {"image": 3}) if cfg.losses.image > 0 else None
+        self.register_buffer("mean", torch.tensor(IMAGE_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
+
+    # ---------------------------------------------------------------- parts
+    def embed(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+        """image (N, 3, H, W) uint8, route (N, R, R) uint8, speed (N, 1) -> embedding (N, E) or (N, C, h, w)."""
+        x = (image.float() / 255.0 - self.mean) / self.std
+        return self.encoder(x, route[:, None].float() / 255.0, speed.float())
+
+    def heads(self, latent: torch.Tensor, decode: bool = True) -> dict:
+        """latent (N, L) or (N, 2C, h, w) -> action (N, 2) and, if `decode`, BEV outputs."""
+        style = latent if self.squeeze is None else self.squeeze(latent)
+        out = {"action": self.policy(style)}
+        if decode:
+            out["bev"] = self.bev_decoder(style, None if self.squeeze is None else latent)
+            if self.image_decoder is not None:
+                out["image"] = self.image_decoder(style)["image"][-1]
+        return out
+
+    @staticmethod
+    def latent(h: torch.Tensor, s: torch.Tensor) -> torch.Tensor:
+        return torch.cat([h, s], dim=-3 if h.dim() >= 4 else -1)
+
+    # ---------------------------------------------------------------- training
+    def forward(self, batch: dict[str, torch.Tensor]) -> dict:
+        """batch: image (B, T, 3, H, W), route_map (B, T, R, R), speed (B, T, 1), action (B, T, 2)."""
+        B, T = batch["image"].shape[:2]
+        emb = self.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
+                         batch["speed"].flatten(0, 1))  # (B*T, E)
+        out = {}
+        if self.rssm is None:
+            latent = emb
+        else:
+            emb_t = emb.view(B, T, *emb.shape[1:]).transpose(0, 1)  # (T, B, E)
+            actions = batch["action"].transpose(0, 1).float()  # (T, B, 2)
+            rollout = self.rssm(emb_t, actions, dropout=self.training)
+            out["prior"], out["posterior"] = rollout.prior, rollout.posterior
+            latent = self.latent(rollout.h, rollout.s).transpose(0, 1).flatten(0, 1)  # (B*T, L)
+        out.update(self.heads(latent, decode=self.cfg.losses.segmentation > 0 or self.cfg.losses.centre > 0))
+        return out
+
+    def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+        cfg = self.cfg.losses
+        out = self(batch)
+        target = batch["action"].flatten(0, 1).float()
+        losses = {"action": (out["action"].float() - target).abs().mean()}
+        if "bev" in out:
+            bev = bev_losses(out["bev"], batch["bev"].flatten(0, 1).long(), batch["centre"].flatten(0, 1).float() / 255.0,
+                             batch["offset"].flatten(0, 1).float(), cfg)
+            losses.update(bev)
+        if "prior" in out:
+            losses["kl"] = kl_balancing(out["posterior"], out["prior"], cfg.kl_balancing)
+        if "image" in out:
+            image = batch["image"].flatten(0, 1).float() / 255.0
+            losses["image"] = (out["image"].float() - image).abs().mean()
+        weights = {"action": cfg.action, "segmentation": cfg.segmentation, "centre": cfg.centre,
+                   "offset": cfg.offset, "kl": cfg.kl, "image": cfg.image}
+        losses["total"] = sum(weights[k] * v for k, v in losses.items())
+        return losses

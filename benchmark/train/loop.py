@@ -1,0 +1,200 @@
+"""The training loop, in one place: data, model, AdamW + OneCycleLR, bf16 autocast, gradient
+clipping, a JSONL metrics log, atomic checkpoints, resume after a kill, and open-loop metrics.
+
+Runs are deterministic on CPU for a seed: batches are drawn from a generator seeded by (seed,
+epoch), so a resumed run sees exactly the batches an uninterrupted run would, and the RNG
+states travel in the checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import random
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
+
+from benchmark.config import build
+from benchmark.data.collect import collect
+from benchmark.data.dataset import SequenceDataset
+from benchmark.models.losses import kl_balancing
+from benchmark.models.registry import build_model
+from benchmark.profiles import profile_from
+
+VALIDATION_FRACTION = 0.1
+CHECKPOINT = "checkpoint.pt"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    steps: int = 50000
+    batch_size: int = 64
+    sequence_length: int = 12
+    lr: float = 1e-4
+    weight_decay: float = 0.01
+    pct_start: float = 0.2
+    grad_clip: float = 5.0
+    precision: str = "bf16"  # bf16 | fp32 on CPU; fp16 | bf16 | fp32 on GPU
+    log_every: int = 50
+    checkpoint_every: int = 1000
+    threads: int = 2
+
+
+class TrainingError(RuntimeError):
+    """Training cannot go on (a non-finite loss); the last good checkpoint is kept."""
+
+
+def seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def optimizer_for(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optimizer:
+    """AdamW with weight decay on weights only: biases and norm parameters (1-D) are exempt."""
+    decay = [p for p in model.parameters() if p.requires_grad and p.dim() > 1]
+    exempt = [p for p in model.parameters() if p.requires_grad and p.dim() <= 1]
+    return torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
+                              {"params": exempt, "weight_decay": 0.0}], lr=cfg.lr)
+
+
+def batch_indices(n: int, batch: int, step: int, seed: int) -> list[int]:
+    """The items of batch `step`: epochs are seeded permutations, so any step can be recomputed."""
+    out, position = [], step * batch
+    while len(out) < batch:
+        epoch, offset = divmod(position, n)
+        order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch))
+        take = order[offset:offset + batch - len(out)].tolist()
+        out += take
+        position += len(take)
+    return out
+
+
+def collate(items: list[dict[str, torch.Tensor]], device: torch.device) -> dict[str, torch.Tensor]:
+    return {k: torch.stack([it[k] for it in items]).to(device) for k in items[0]}
+
+
+def autocast(device: torch.device, precision: str):
+    if precision == "fp32":
+        return torch.autocast(device.type, enabled=False)
+    dtype = torch.float16 if precision == "fp16" else torch.bfloat16
+    return torch.autocast(device.type, dtype=dtype)
+
+
+def split_shards(root: Path) -> tuple[list[str], list[str]]:
+    """(training, validation) shards: the last tenth (at least one) is held out."""
+    shards = json.loads((root / "manifest.json").read_text())["shards"]
+    n_val = max(1, int(round(VALIDATION_FRACTION * len(shards)))) if len(shards) > 1 else 0
+    return shards[: len(shards) - n_val], shards[len(shards) - n_val:]
+
+
+def save_atomic(state: dict, path: Path) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(state, tmp)
+    os.replace(tmp, path)  # a kill mid-write leaves the previous checkpoint whole
+
+
+def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> dict:
+    """Train cfg.model on the profile's data into `out`; resumes from out/checkpoint.pt."""
+    tcfg = build(TrainConfig, cfg.train, "train")
+    profile = profile_from(cfg)
+    torch.set_num_threads(tcfg.threads)
+    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    root = collect(profile.data, data_root, quiet=quiet)
+    train_shards, val_shards = split_shards(root)
+    T = tcfg.sequence_length if cfg.model.get("recurrent", True) else 1
+    data = SequenceDataset(root, T, stride=max(1, T // 2), shards=train_shards)
+
+    seed_everything(int(cfg.seed))
+    model = build_model(cfg.model, profile.sensors).to(device)
+    optimizer = optimizer_for(model, tcfg)
+    scheduler = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=tcfg.lr, total_steps=tcfg.steps,
+                                                    pct_start=tcfg.pct_start)
+    scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
+    step = 0
+    ckpt_path = out / CHECKPOINT
+    if ckpt_path.exists():
+        ckpt = torch.load(ckpt_path, map_location=device, weights_only=False)
+        model.load_state_dict(ckpt["model"])
+        optimizer.load_state_dict(ckpt["optimizer"])
+        scheduler.load_state_dict(ckpt["scheduler"])
+        torch.set_rng_state(ckpt["rng"])
+        step = ckpt["step"]
+    log = open(out / "metrics.jsonl", "a")
+    bar = tqdm(total=tcfg.steps, initial=step, desc="train", unit="it", disable=quiet)
+    model.train()
+    last = {}
+    start = time.perf_counter()
+    while step < tcfg.steps:
+        batch = collate([data[i] for i in batch_indices(len(data), tcfg.batch_size, step, int(cfg.seed))], device)
+        with autocast(device, tcfg.precision):
+            losses = model.losses(batch)
+        total = losses["total"]
+        if not torch.isfinite(total):
+            raise TrainingError(f"non-finite loss at step {step}: " + ", ".join(
+                f"{k}={float(v):.4g}" for k, v in losses.items()) + f"; the last good checkpoint is {ckpt_path}")
+        optimizer.zero_grad(set_to_none=True)
+        scaler.scale(total).backward()
+        scaler.unscale_(optimizer)
+        torch.nn.utils.clip_grad_norm_(model.parameters(), tcfg.grad_clip)
+        scaler.step(optimizer)
+        scaler.update()
+        scheduler.step()
+        step += 1
+        last = {k: float(v) for k, v in losses.items()}
+        bar.update(1)
+        bar.set_postfix(loss=f"{last['total']:.3f}")
+        if step % tcfg.log_every == 0 or step == tcfg.steps:
+            log.write(json.dumps({"step": step, "lr": scheduler.get_last_lr()[0], **last,
+                                  "seconds": round(time.perf_counter() - start, 2)}) + "\n")
+            log.flush()
+        if step % tcfg.checkpoint_every == 0 or step == tcfg.steps:
+            save_atomic({"model": model.state_dict(), "optimizer": optimizer.state_dict(),
+                         "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state(), "step": step,
+                         "loss": last}, ckpt_path)
+    bar.close()
+    log.close()
+    result = {"final_loss": last.get("total", math.nan), "steps": step,
+              **open_loop(model, root, val_shards, T, device, tcfg.precision)}
+    (out / "result.json").write_text(json.dumps(result, indent=1))
+    return result
+
+
+@torch.no_grad()
+def open_loop(model, root: Path, shards: list[str], T: int, device: torch.device, precision: str) -> dict:
+    """Validation action L1, BEV IoU (mean over the classes present) and KL on held-out episodes."""
+    if not shards:
+        return {}
+    data = SequenceDataset(root, T, stride=T, shards=shards)
+    model.eval()
+    action_err, kl, inter, union = [], [], torch.zeros(8), torch.zeros(8)
+    for start in range(0, len(data), 8):
+        batch = collate([data[i] for i in range(start, min(start + 8, len(data)))], device)
+        with autocast(device, precision):
+            out = model(batch)
+        action_err.append((out["action"].float() - batch["action"].flatten(0, 1).float()).abs().mean().item())
+        if "prior" in out:
+            kl.append(kl_balancing(out["posterior"], out["prior"], 0.5).item())
+        if "bev" in out:
+            pred = out["bev"]["segmentation"][-1].argmax(1).cpu()
+            target = batch["bev"].flatten(0, 1).long().cpu()
+            for c in range(8):
+                inter[c] += ((pred == c) & (target == c)).sum()
+                union[c] += ((pred == c) | (target == c)).sum()
+    model.train()
+    result = {"val_action_l1": float(np.mean(action_err))}
+    if kl:
+        result["val_kl"] = float(np.mean(kl))
+    present = union > 0
+    if present.any():
+        result["val_bev_iou"] = float((inter[present] / union[present]).mean())
+    return result

@@ -1,0 +1,120 @@
+"""MILE's parts: shapes, the fast splat against the brute-force definition, the balanced KL
+against torch.distributions, observation dropout, and every ablation switch training a step."""
+
+import numpy as np
+import pytest
+import torch
+from torch.distributions import Normal, kl_divergence
+
+from benchmark.config import compose
+from benchmark.models.lift_splat import LiftConfig, LiftSplat, splat_reference
+from benchmark.models.losses import gaussian_kl, kl_balancing
+from benchmark.models.registry import build_model
+from benchmark.models.rssm import Gaussian, Rssm, RssmConfig
+from benchmark.profiles import profile_from
+from benchmark.sensors.camera import CameraConfig, extrinsics, intrinsics
+
+
+def fake_batch(profile, B=2, T=3, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    h, w = profile.sensors.camera.shape
+    r, s = profile.sensors.route.size, profile.sensors.bev.size
+    return {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
+            "route_map": torch.randint(0, 255, (B, T, r, r), generator=g, dtype=torch.uint8),
+            "speed": torch.rand(B, T, 1, generator=g) * 6, "action": torch.rand(B, T, 2, generator=g) * 2 - 1,
+            "bev": torch.randint(0, 8, (B, T, s, s), generator=g, dtype=torch.uint8),
+            "centre": torch.randint(0, 255, (B, T, s, s), generator=g, dtype=torch.uint8),
+            "offset": torch.randint(-4, 4, (B, T, 2, s, s), generator=g, dtype=torch.int8)}
+
+
+def test_fast_splat_equals_brute_force():
+    cam = CameraConfig.at_resolution(75, 120)
+    K, M = intrinsics(cam), extrinsics(cam)
+    cfg = LiftConfig(grid=24, resolution=1.6)
+    h, w = cam.shape[0] // 8, cam.shape[1] // 8
+    g = torch.Generator().manual_seed(0)
+    features = torch.randn(2, 5, h, w, generator=g)
+    depth = torch.rand(2, cfg.depth_bins, h, w, generator=g).softmax(dim=1)
+    fast = LiftSplat(cfg, K, M, (h, w))(features, depth)
+    slow = splat_reference(cfg, K, M, features, depth)
+    assert fast.shape == (2, 5, 24, 24)
+    assert torch.allclose(fast.double(), slow, atol=1e-5)
+    assert fast.abs().sum() > 0
+
+
+def test_kl_matches_torch_distributions():
+    g = torch.Generator().manual_seed(1)
+    p = Gaussian(torch.randn(4, 3, 7, generator=g), torch.rand(4, 3, 7, generator=g) + 0.1)
+    q = Gaussian(torch.randn(4, 3, 7, generator=g), torch.rand(4, 3, 7, generator=g) + 0.1)
+    expected = kl_divergence(Normal(p.mu, p.sigma), Normal(q.mu, q.sigma))
+    assert torch.allclose(gaussian_kl(p, q), expected, atol=1e-6)
+    # balancing: the value is the plain KL, summed over dims and averaged over (T, B)...
+    assert torch.isclose(kl_balancing(p, q, 0.75), expected.sum(-1).mean(), atol=1e-6)
+    # ...while the gradients split 0.75 to the prior and 0.25 to the posterior
+    mu_p = p.mu.clone().requires_grad_()
+    mu_q = q.mu.clone().requires_grad_()
+    kl_balancing(Gaussian(mu_p, p.sigma), Gaussian(mu_q, q.sigma), 0.75).backward()
+    ref_p, ref_q = p.mu.clone().requires_grad_(), q.mu.clone().requires_grad_()
+    kl_divergence(Normal(ref_p, p.sigma), Normal(ref_q, q.sigma)).sum(-1).mean().backward()
+    assert torch.allclose(mu_q.grad, 0.75 * ref_q.grad, atol=1e-6)
+    assert torch.allclose(mu_p.grad, 0.25 * ref_p.grad, atol=1e-6)
+
+
+def test_sigma_and_observation_dropout_frequency():
+    torch.manual_seed(0)
+    rssm = Rssm(RssmConfig(hidden=16, state=8, action_embedding=4, observation_dropout=0.25), embedding=12)
+    T, B = 800, 3
+    rollout = rssm(torch.randn(T, B, 12), torch.randn(T, B, 2), dropout=True)
+    assert rollout.h.shape == (T, B, 16) and rollout.s.shape == (T, B, 8)
+    assert (rollout.prior.sigma >= 0.1).all() and (rollout.prior.sigma <= 2.1).all()
+    assert not rollout.dropped[0]  # never at t = 0
+    rate = rollout.dropped[1:].float().mean().item()
+    assert abs(rate - 0.25) < 4 * (0.25 * 0.75 / (T - 1)) ** 0.5, rate  # within 4 binomial sigmas
+    assert not rssm(torch.randn(T, B, 12), torch.randn(T, B, 2), dropout=False).dropped.any()
+
+
+@pytest.mark.parametrize("overrides", [
+    [],
+    ["model.encoder.lift=false"],  # no 3D lifting
+    ["model.recurrent=false", "train.sequence_length=1"],  # single frame
+    ["model.losses.kl=0.0"],  # no prior/posterior matching
+    ["model.losses.segmentation=0.0", "model.losses.centre=0.0", "model.losses.offset=0.0"],  # no segmentation
+    ["model.rssm.spatial=[16,6,6]"],  # spatial latent state
+    ["model.losses.image=1.0"],  # the optional image decoder
+])
+def test_each_ablation_builds_and_trains_one_step(overrides):
+    cfg = compose(["profile=ci"] + overrides)
+    profile = profile_from(cfg)
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile.sensors)
+    batch = fake_batch(profile, T=1 if "model.recurrent=false" in overrides else 3)
+    opt = torch.optim.AdamW(model.parameters(), 1e-3)
+    before = [p.detach().clone() for p in model.parameters()]
+    losses = model.losses(batch)
+    losses["total"].backward()
+    opt.step()
+    assert torch.isfinite(losses["total"])
+    assert any(not torch.equal(a, b) for a, b in zip(before, model.parameters()))
+    out = model(batch)
+    assert out["action"].shape == (batch["image"].shape[0] * batch["image"].shape[1], 2)
+    if "bev" in out:
+        s = profile.sensors.bev.size
+        assert [o.shape[-1] for o in out["bev"]["segmentation"]] == [s // 4, s // 2, s]
+
+
+def test_tiny_training_loss_falls():
+    """The same fixed batch, 30 steps: a model that learns must fit it."""
+    cfg = compose(["profile=ci"])
+    profile = profile_from(cfg)
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile.sensors)
+    batch = fake_batch(profile, B=2, T=3)
+    opt = torch.optim.AdamW(model.parameters(), 1e-3)
+    first = None
+    for _ in range(30):
+        losses = model.losses(batch)
+        opt.zero_grad()
+        losses["total"].backward()
+        opt.step()
+        first = first or float(losses["total"])
+    assert float(losses["total"]) < 0.5 * first
