@@ -2,6 +2,8 @@
 
 python -m benchmark.drive --agent {expert,lane_keeper} --town Town05 --weather CloudyNoon
     --routes all|0,3,7 --profile {ci,small,paper} --seed 0 --json OUT.json
+python -m benchmark.drive --agent mile --checkpoint RUN_DIR [--mode reset|recurrent|recurrent_noise]
+    [--imagination-ratio R] ...   (the profile is the checkpoint's)
 """
 
 from __future__ import annotations
@@ -10,10 +12,11 @@ import argparse
 import json
 import sys
 
+from benchmark.evaluate.agents import MODES, MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_routes
 from benchmark.profiles import get_profile
 from benchmark.sim.env import road_map_of
-from benchmark.sim.expert import AGENTS
+from benchmark.sim.expert import AGENTS as PRIVILEGED
 from benchmark.sim.town import TownError, available_towns, unknown
 from benchmark.sim.weather import get_weather
 
@@ -42,10 +45,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--profile", default="small")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", default=None, help="write the results here")
+    ap.add_argument("--checkpoint", default=None, help="run folder of a trained model (--agent mile)")
+    ap.add_argument("--mode", default="recurrent", help="deployment mode: " + ", ".join(MODES))
+    ap.add_argument("--imagination-ratio", type=float, default=0.0)
+    ap.add_argument("--noise", type=float, default=0.5, help="state noise of recurrent_noise")
+    ap.add_argument("--bev-iou", action="store_true", help="also decode the BEV each tick and report its IoU")
     args = ap.parse_args(argv)
+    agents = list(PRIVILEGED) + ["mile"]
     try:
-        if args.agent not in AGENTS:
-            raise TownError(unknown("agent", args.agent, list(AGENTS)))
+        if args.agent not in agents:
+            raise TownError(unknown("agent", args.agent, agents))
+        if args.agent == "mile" and not args.checkpoint:
+            raise TownError("--agent mile needs --checkpoint RUN_DIR")
+        if args.mode not in MODES:
+            raise TownError(unknown("deployment mode", args.mode, list(MODES)))
         if args.town not in available_towns():
             raise TownError(unknown("town", args.town, available_towns()))
         get_weather(args.weather)
@@ -61,15 +74,27 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['route']:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
               flush=True)
 
-    out = drive_routes(AGENTS[args.agent], args.town, args.weather, routes, args.seed, profile, show)
+    if args.agent == "mile":
+        model, profile, cfg = load_checkpoint(args.checkpoint)
+
+        def make_agent():
+            return MileAgent(model, profile.sensors, args.mode, int(cfg.train.sequence_length), args.noise,
+                             args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou)
+    else:
+        def make_agent():
+            return Privileged(args.agent)
+    out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show)
     agg = out["aggregate"]
     print(f"{'mean':>6} " + " ".join(f"{agg[c]:>18.3f}" for c in COLUMNS))
+    if "inference_hz" in agg:
+        print(f"model inference: {agg['inference_hz']:.1f} Hz" + (f", BEV IoU {agg['bev_iou']:.3f}" if "bev_iou" in agg else ""))
     print("infractions:", {k: v for k, v in agg["infractions"].items() if v},
           f"| routes with NPC-NPC collisions: {100 * agg['npc_collision_routes']:.0f} %")
     print("infractions per km (" + agg["per_km_convention"] + "):",
           {k: round(v, 3) for k, v in agg["infractions_per_km"].items() if v})
     out["settings"] = {"agent": args.agent, "town": args.town, "weather": args.weather, "routes": routes,
-                       "profile": profile.name, "seed": args.seed}
+                       "profile": profile.name, "seed": args.seed, "checkpoint": args.checkpoint, "mode": args.mode,
+                       "imagination_ratio": args.imagination_ratio}
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1, default=float)

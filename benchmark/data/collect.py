@@ -12,12 +12,14 @@ DIR/<hash of the data config>/ with a manifest; episodes are filtered as the rel
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import multiprocessing as mp
 import os
 import shutil
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -120,6 +122,12 @@ def collect(cfg: DataConfig, out: Path, workers: int | None = None, quiet: bool 
     """Collect every missing episode of `cfg` under out/<digest>; returns that folder."""
     root = Path(out) / cfg.digest()
     root.mkdir(parents=True, exist_ok=True)
+    with open(root / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # a second collector of the same data waits, then finds it done
+        return _collect_locked(cfg, root, workers, quiet)
+
+
+def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: bool) -> Path:
     for stale in root.glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)  # left by a killed run
     _write_json(root / "config.json", {"digest": cfg.digest(), "config": asdict(cfg)})
@@ -135,19 +143,22 @@ def collect(cfg: DataConfig, out: Path, workers: int | None = None, quiet: bool 
     frames = 0
     bar = tqdm(total=len(todo), desc="collect", unit="episode", disable=quiet)
     jobs = [(cfg, i, str(root)) for i in todo]
-    if workers == 1:
-        results = map(_work, jobs)
-    else:
-        pool = mp.get_context("spawn").Pool(workers)
-        results = pool.imap_unordered(_work, jobs)
-    for entry in results:
+
+    def done(entry: dict) -> None:
+        nonlocal frames
         frames += entry["frames"]
         bar.update(1)
         bar.set_postfix(frames_per_s=f"{frames / (time.perf_counter() - start):.1f}")
+
+    if workers == 1:
+        for job in jobs:
+            done(_work(job))
+    else:
+        # A worker that dies raises BrokenProcessPool here instead of hanging; finished shards stay.
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+            for future in as_completed([pool.submit(_work, job) for job in jobs]):
+                done(future.result())
     bar.close()
-    if workers != 1:
-        pool.close()
-        pool.join()
     write_manifest(cfg, root)
     return root
 

@@ -23,9 +23,12 @@ class ShardError(RuntimeError):
 
 def load_shard(path: Path, fields: tuple[str, ...]) -> dict[str, np.ndarray]:
     """Memory-map a shard's arrays; all must have the episode's frame count."""
+    missing = [f for f in fields if not (path / f"{f}.npy").exists()]
+    if missing:
+        raise ShardError(f"shard {path} lacks {', '.join(missing)}; delete it and rerun the collection")
     try:
         entry = json.loads((path / "episode.json").read_text())
-        arrays = {f: np.load(path / f"{f}.npy", mmap_mode="r") for f in fields if (path / f"{f}.npy").exists()}
+        arrays = {f: np.load(path / f"{f}.npy", mmap_mode="r") for f in fields}
     except (OSError, ValueError) as err:
         raise ShardError(f"shard {path} is corrupt or truncated: {err}") from err
     for name, a in arrays.items():

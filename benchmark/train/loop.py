@@ -62,7 +62,7 @@ def optimizer_for(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optim
     decay = [p for p in model.parameters() if p.requires_grad and p.dim() > 1]
     exempt = [p for p in model.parameters() if p.requires_grad and p.dim() <= 1]
     return torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
-                              {"params": exempt, "weight_decay": 0.0}], lr=cfg.lr)
+                              {"params": exempt, "weight_decay": 0.0}], lr=cfg.lr, fused=True)
 
 
 def batch_indices(n: int, batch: int, step: int, seed: int) -> list[int]:

@@ -14,4 +14,4 @@ model:
   rssm: {hidden: 256, state: 128, action_embedding: 32}
   decoder: {channels: [128, 128, 64, 32]}
   squeeze: 256
-train: {steps: 3000, batch_size: 8, sequence_length: 4, lr: 3.0e-4, log_every: 20, checkpoint_every: 250}
+train: {steps: 2000, batch_size: 8, sequence_length: 4, lr: 3.0e-4, log_every: 20, checkpoint_every: 250}

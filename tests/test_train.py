@@ -1,0 +1,103 @@
+"""The training loop for real on the ci profile: a SIGKILLed run resumes to the same final
+loss as an uninterrupted one, a NaN loss stops with a named error and keeps the checkpoint, and
+each deployment mode drives."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from benchmark.config import compose
+from benchmark.evaluate.agents import MileAgent, load_checkpoint
+from benchmark.evaluate.closed_loop import drive_route
+from benchmark.train.loop import CHECKPOINT, TrainingError, train
+
+STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=2", "data.episodes=4", "data.frames=30"]
+
+
+def run_cli(out: Path, data: Path) -> subprocess.Popen:
+    args = ["profile=ci", f"out={out}", f"data_root={data}", *STEPS]
+    return subprocess.Popen([sys.executable, "-m", "benchmark.train", *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, env={**os.environ, "OMP_WAIT_POLICY": "PASSIVE"})
+
+
+@pytest.fixture(scope="module")
+def data_root(tmp_path_factory):
+    return tmp_path_factory.mktemp("data")
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory, data_root):
+    out = tmp_path_factory.mktemp("full")
+    assert run_cli(out, data_root).wait() == 0
+    return out
+
+
+def test_killed_run_resumes_to_the_same_loss(tmp_path, data_root, uninterrupted):
+    proc = run_cli(tmp_path, data_root)
+    deadline = time.time() + 300
+    while time.time() < deadline and not (tmp_path / CHECKPOINT).exists():
+        time.sleep(0.02)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    first = torch.load(tmp_path / CHECKPOINT, weights_only=False)["step"]
+    assert first < 12, "the run ended before it was killed"
+    assert run_cli(tmp_path, data_root).wait() == 0
+    a = json.loads((uninterrupted / "result.json").read_text())
+    b = json.loads((tmp_path / "result.json").read_text())
+    assert b["steps"] == a["steps"] == 12
+    assert abs(a["final_loss"] - b["final_loss"]) < 1e-5
+    log = [json.loads(line) for line in (uninterrupted / "metrics.jsonl").read_text().splitlines()]
+    assert log[-1]["total"] < log[0]["total"]  # it learns
+
+
+def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrupted, monkeypatch):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / CHECKPOINT).write_bytes((uninterrupted / CHECKPOINT).read_bytes())
+    kept = (out / CHECKPOINT).read_bytes()
+    cfg = compose(["profile=ci", *STEPS[:-2], "train.steps=20", "data.episodes=4", "data.frames=30"])
+    from benchmark.models import mile
+
+    def poisoned(self, batch):
+        return {"total": torch.tensor(float("nan")), "action": torch.tensor(float("nan"))}
+
+    monkeypatch.setattr(mile.Mile, "losses", poisoned)
+    with pytest.raises(TrainingError, match="non-finite loss at step 12"):
+        train(cfg, out, data_root, quiet=True)
+    assert (out / CHECKPOINT).read_bytes() == kept
+
+
+@pytest.mark.parametrize("mode", ["reset", "recurrent", "recurrent_noise"])
+def test_deployment_modes_drive(uninterrupted, mode):
+    model, profile, cfg = load_checkpoint(uninterrupted)
+    agent = MileAgent(model, profile.sensors, mode, sequence_length=4, bev_iou=True)
+    result = drive_route(lambda: agent, "Town02", "WetSunset", 0, 0, profile)
+    assert result["inference_hz"] > 0 and 0 <= result["bev_iou"] <= 1
+    assert result["steps"] > 0
+
+
+def test_reset_equals_recurrent_while_the_buffer_holds_everything(uninterrupted):
+    """Before T frames have passed, re-running from a zero state is the recurrent state."""
+    import gymnasium as gym
+    from benchmark import ENV_ID
+
+    model, profile, _ = load_checkpoint(uninterrupted)
+    actions = {}
+    for mode in ("reset", "recurrent"):
+        env = gym.make(ENV_ID, town="Town01", route=0, seed=0, sensors=profile.sensors, world=profile.world)
+        obs, _ = env.reset(seed=0)
+        agent = MileAgent(model, profile.sensors, mode, sequence_length=4)
+        actions[mode] = []
+        for _ in range(4):
+            a = agent(obs, env.unwrapped)
+            actions[mode].append(a)
+            obs, *_ = env.step(a)
+    assert np.allclose(actions["reset"], actions["recurrent"], atol=1e-5)
