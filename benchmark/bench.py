@@ -7,6 +7,10 @@ python -m benchmark.bench render [--frames 30]
     ms per camera frame at 75x120, 150x240, 300x480 and 600x960 (one core), and of the BEV and lidar.
 python -m benchmark.bench collect --profile small [--episodes 8] [--frames 100]
     expert data collection, frames/s with 1 and with 2 worker processes.
+python -m benchmark.bench train --profile small [--steps 20]
+    training iterations/s and samples/s (frames) of MILE on the profile's batch shapes.
+python -m benchmark.bench deploy --checkpoint RUN_DIR [--steps 100] [--sequence-length 12]
+    MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run.
 python -m benchmark.bench traffic --profile small [--seeds 0,1,2] [--towns Town01,...]
     the expert on every route of every town: its driving score, the share of routes in which
     background cars crashed among themselves or into pedestrians, traffic counts and speed.
@@ -157,9 +161,80 @@ def bench_collect(profile_name: str, episodes: int, frames: int) -> None:
     print(f"  speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
 
 
+def bench_train(profile_name: str, steps: int) -> None:
+    import torch
+
+    from benchmark.config import compose
+    from benchmark.models.registry import build_model
+    from benchmark.profiles import profile_from
+    from benchmark.train.loop import TrainConfig, autocast, optimizer_for
+
+    cfg = compose([f"profile={profile_name}"])
+    profile = profile_from(cfg)
+    tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
+    torch.set_num_threads(tcfg.threads)
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile.sensors)
+    opt = optimizer_for(model, tcfg)
+    B, T = tcfg.batch_size, tcfg.sequence_length
+    h, w = profile.sensors.camera.shape
+    r, b = profile.sensors.route.size, profile.sensors.bev.size
+    g = torch.Generator().manual_seed(0)
+    batch = {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
+             "route_map": torch.randint(0, 255, (B, T, r, r), generator=g, dtype=torch.uint8),
+             "speed": torch.rand(B, T, 1, generator=g), "action": torch.rand(B, T, 2, generator=g) * 2 - 1,
+             "bev": torch.randint(0, 8, (B, T, b, b), generator=g, dtype=torch.uint8),
+             "centre": torch.randint(0, 255, (B, T, b, b), generator=g, dtype=torch.uint8),
+             "offset": torch.randint(-3, 3, (B, T, 2, b, b), generator=g, dtype=torch.int8)}
+
+    def step() -> None:
+        with autocast(torch.device("cpu"), tcfg.precision):
+            loss = model.losses(batch)["total"]
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+
+    for _ in range(3):
+        step()
+    start = time.perf_counter()
+    for _ in range(steps):
+        step()
+    rate = steps / (time.perf_counter() - start)
+    params = sum(p.numel() for p in model.parameters()) / 1e6
+    print(f"train benchmark, profile {profile_name}: MILE {params:.1f}M parameters, batch {B} x {T} frames of "
+          f"{h}x{w}, BEV {b}x{b}, {tcfg.precision}, {tcfg.threads} threads")
+    print(f"  {rate:6.2f} it/s, {rate * B * T:7.1f} samples/s")
+
+
+def bench_deploy(checkpoint: str, steps: int, sequence_length: int) -> None:
+    """The expert drives; each mode's agent sees the same observations and its time is measured."""
+    import torch
+
+    from benchmark.evaluate.agents import MODES, MileAgent, load_checkpoint
+
+    torch.set_num_threads(2)
+    model, profile, _ = load_checkpoint(checkpoint)
+    env = gym.make(ENV_ID, town="Town05", weather="CloudyNoon", route=0, seed=0, sensors=profile.sensors,
+                   world=profile.world)
+    obs, _ = env.reset(seed=0)
+    expert = Expert()
+    agents = {mode: MileAgent(model, profile.sensors, mode, sequence_length) for mode in MODES}
+    for _ in range(steps):
+        for agent in agents.values():
+            agent(obs, env.unwrapped)
+        obs, *_ = env.step(expert(env.unwrapped.world))
+    hz = {mode: agent.summary()["inference_hz"] for mode, agent in agents.items()}
+    print(f"deployment benchmark, {checkpoint}, T = {sequence_length}, {steps} ticks, 2 threads")
+    for mode, value in hz.items():
+        print(f"  {mode:>16}: {value:7.1f} Hz")
+    print(f"  recurrent / reset: {hz['recurrent'] / hz['reset']:.1f}x (paper: 43.0 / 6.2 = 6.9x)")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.bench")
-    ap.add_argument("what", choices=["sim", "traffic", "render", "collect"])
+    ap.add_argument("what", choices=["sim", "traffic", "render", "collect", "train", "deploy"])
+    ap.add_argument("--checkpoint", default=None)
+    ap.add_argument("--sequence-length", type=int, default=12)
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--episodes", type=int, default=8)
     ap.add_argument("--profile", default="small")
@@ -173,6 +248,12 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.what == "collect":
         bench_collect(args.profile, args.episodes, args.frames or 100)
+        return 0
+    if args.what == "deploy":
+        bench_deploy(args.checkpoint, args.steps if args.steps != 400 else 100, args.sequence_length)
+        return 0
+    if args.what == "train":
+        bench_train(args.profile, args.steps if args.steps != 400 else 20)
         return 0
     if args.what == "traffic":
         bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))
