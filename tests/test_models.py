@@ -118,3 +118,20 @@ def test_tiny_training_loss_falls():
         opt.step()
         first = first or float(losses["total"])
     assert float(losses["total"]) < 0.5 * first
+
+
+def test_one_training_step_of_the_paper_profile():
+    """The paper configuration is wired: 320x832 images, 192x192 BEV, h 1024, batch 1."""
+    cfg = compose(["profile=paper"])
+    profile = profile_from(cfg)
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile.sensors)
+    assert sum(p.numel() for p in model.parameters()) > 80e6
+    batch = fake_batch(profile, B=1, T=2)
+    opt = torch.optim.AdamW(model.parameters(), 1e-4)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        losses = model.losses(batch)
+    losses["total"].backward()
+    opt.step()
+    assert torch.isfinite(losses["total"])
+    assert batch["image"].shape[-2:] == (320, 832)

@@ -1,2 +1,2 @@
-"""Closed-loop evaluation: driving metrics (CARLA leaderboard 1.0 / Roach), deployment modes.
-May import benchmark.sim and benchmark.sensors, never the reverse."""
+"""Closed-loop evaluation: agents (privileged, MILE in its deployment modes) driving routes,
+scored by benchmark.metrics. May import every stage before it; never specs or report."""
