@@ -57,7 +57,7 @@ def test_pedestrians_and_instances(env):
     out = BevRenderer(env.road_map, cfg).render(env.world)
     assert (out["bev"] == PEDESTRIAN).any() or not env.world.crowd.people
     vehicle = out["bev"] == VEHICLE
-    assert out["centre"].max() == 255 and vehicle.any()
+    assert out["centre"].max() > 200 and vehicle.any()  # a Gaussian peak (sub-pixel centres stay below 255)
     # every instance pixel points at a centre whose heatmap is a peak
     rows, cols = np.nonzero(vehicle)
     target_r = np.clip(rows + out["offset"][0][vehicle], 0, cfg.size - 1)

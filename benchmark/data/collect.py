@@ -38,6 +38,7 @@ MIN_NORM_REWARD = 0.6
 class DataConfig:
     """What is collected; its hash names the data set, so changing any field makes a new one."""
 
+    version: int = 2  # bumped when the simulator's dynamics or the sensors' output change
     towns: tuple[str, ...] = TRAIN_TOWNS
     weathers: tuple[str, ...] = ("ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset")
     episodes: int = 64

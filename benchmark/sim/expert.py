@@ -41,7 +41,7 @@ class Expert:
         if ego.k + 1 < len(ego.path) and ego.is_lane_change(ego.k + 1):
             to_end = world.road_map.lanes[ego.path[ego.k]].length - ego.s - ego.LENGTH / 2
             acceleration = min(acceleration, self.driver.idm(ego.speed, V_MAX, max(to_end - 6.0, 0.05), 0.0, 0.5))
-        return to_action(acceleration, wheel)
+        return to_action(ego.command_for(acceleration), wheel)
 
 
 class LaneKeeper:
@@ -58,7 +58,7 @@ class LaneKeeper:
             ego.on_state_update()
         pts, dist, _ = self.driver.path_samples(ego)
         acceleration = 1.0 * (self.speed - ego.speed)
-        return to_action(acceleration, self.driver.steering(ego, pts, dist))
+        return to_action(ego.command_for(acceleration), self.driver.steering(ego, pts, dist))
 
 
 AGENTS = {"expert": Expert, "lane_keeper": LaneKeeper}

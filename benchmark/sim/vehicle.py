@@ -14,6 +14,9 @@ from benchmark.sim.road_map import LaneIndex, RoadMap
 
 MAX_STEERING = np.pi / 3  # front wheel angle at steering action 1 (REFERENCE 4: no clipping of the expert)
 MAX_ACCELERATION = 6.0  # m/s^2 at acceleration action 1
+# Rolling resistance and drag (1/s): holding a speed takes throttle, as in CARLA, so the
+# expert's acceleration action is informative while cruising instead of zero.
+RESISTANCE = 0.3
 
 
 class Car(Vehicle):
@@ -43,8 +46,15 @@ class Car(Vehicle):
         pass
 
     def step(self, dt: float) -> None:
+        command = self.action["acceleration"]
+        self.action["acceleration"] = command - RESISTANCE * self.speed
         super().step(dt)
+        self.action["acceleration"] = command
         self.speed = max(self.speed, 0.0)  # brakes stop the car; there is no reverse gear
+
+    def command_for(self, acceleration: float) -> float:
+        """The pedal command (m/s^2) that gives this net acceleration at the current speed."""
+        return acceleration + RESISTANCE * self.speed
 
     def on_state_update(self) -> None:
         lane = self.map.lanes[self.path[self.k]]
@@ -68,7 +78,7 @@ class Car(Vehicle):
         return sum(self.map.lanes[i].length for i in self.path[self.k:]) - self.s
 
     def apply(self, acceleration: float, steering: float) -> None:
-        """Set the bicycle model's command: acceleration (m/s^2) and front wheel angle (rad, + = left)."""
+        """Set the command: pedal acceleration (m/s^2, before resistance) and front wheel angle (rad, + = left)."""
         self.action = {"acceleration": float(np.clip(acceleration, -MAX_ACCELERATION, MAX_ACCELERATION)),
                        "steering": float(np.clip(steering, -MAX_STEERING, MAX_STEERING))}
 

@@ -242,7 +242,8 @@ class World:
             for car in self.cars:
                 if (self.ticks + car.id) % self.config.sim_hz == 0:
                     lane_change.maybe_change(self.driver, self, car)
-                car.apply(*self.driver.control(car, self))
+                acceleration, wheel = self.driver.control(car, self)
+                car.apply(car.command_for(acceleration), wheel)
             self.ego.apply(ego_acceleration, ego_steering)
             front_before = self._ego_front()
             for car in [self.ego] + self.cars:
