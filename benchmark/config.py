@@ -79,8 +79,3 @@ def _value(hint: Any, value: Any, where: str) -> Any:
     if hint is str and not isinstance(value, str):
         raise ConfigError(f"{where}: expected a string, got {value!r}")
     return value
-
-
-def to_dict(obj: Any) -> Any:
-    """A dataclass as plain JSON-friendly data (for hashes and records)."""
-    return dataclasses.asdict(obj) if dataclasses.is_dataclass(obj) else obj

@@ -97,16 +97,6 @@ def extrinsics(cfg: CameraConfig) -> np.ndarray:
     return m
 
 
-def ego_to_world(world) -> np.ndarray:
-    """T (4, 4) ego -> world from the ego's pose (ground z = 0)."""
-    x, y = world.ego.position
-    c, s = np.cos(world.ego.heading), np.sin(world.ego.heading)
-    t = np.eye(4)
-    t[:2, :2] = [[c, -s], [s, c]]
-    t[:2, 3] = x, y
-    return t
-
-
 def project(points: np.ndarray, cfg: CameraConfig, position: np.ndarray, heading: float
             ) -> tuple[np.ndarray, np.ndarray]:
     """World points (N, 3) -> (pixel coordinates (N, 2) as continuous (u, v), depth along the

@@ -13,12 +13,6 @@ def world_to_ego(points: np.ndarray, position: np.ndarray, heading: float) -> np
     return np.stack([rel[..., 0] * c + rel[..., 1] * s, -rel[..., 0] * s + rel[..., 1] * c], axis=-1)
 
 
-def ego_to_world(points: np.ndarray, position: np.ndarray, heading: float) -> np.ndarray:
-    c, s = np.cos(heading), np.sin(heading)
-    p = np.asarray(points, dtype=np.float64)
-    return np.stack([p[..., 0] * c - p[..., 1] * s, p[..., 0] * s + p[..., 1] * c], axis=-1) + position
-
-
 def grid_centres(size: int, resolution: float, behind: float) -> np.ndarray:
     """(size, size, 2) ego-frame centres of a grid whose row 0 is farthest ahead and column 0
     leftmost, with the ego `behind` metres above the bottom edge, centred laterally."""

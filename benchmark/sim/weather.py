@@ -7,7 +7,7 @@ precipitation, wetness, fog) on CARLA's 0-100 scales.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 from benchmark.sim.town import TownError, unknown
 
@@ -21,9 +21,6 @@ class Weather:
     wetness: float  # 0-100, darker reflective road
     fog_density: float  # 0-100
     split: str  # "train" or "test"
-
-    def to_dict(self) -> dict:
-        return asdict(self)
 
 
 WEATHERS: dict[str, Weather] = {w.name: w for w in (
