@@ -165,6 +165,7 @@ def bench_train(profile_name: str, steps: int) -> None:
     import torch
 
     from benchmark.config import compose
+    from benchmark.data.dataset import synthetic_batch
     from benchmark.models.registry import build_model
     from benchmark.profiles import profile_from
     from benchmark.train.loop import TrainConfig, autocast, optimizer_for
@@ -177,15 +178,9 @@ def bench_train(profile_name: str, steps: int) -> None:
     model = build_model(cfg.model, profile.sensors)
     opt = optimizer_for(model, tcfg)
     B, T = tcfg.batch_size, tcfg.sequence_length
+    batch = synthetic_batch(profile.sensors, B, T)
     h, w = profile.sensors.camera.shape
-    r, b = profile.sensors.route.size, profile.sensors.bev.size
-    g = torch.Generator().manual_seed(0)
-    batch = {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
-             "route_map": torch.randint(0, 255, (B, T, r, r), generator=g, dtype=torch.uint8),
-             "speed": torch.rand(B, T, 1, generator=g), "action": torch.rand(B, T, 2, generator=g) * 2 - 1,
-             "bev": torch.randint(0, 8, (B, T, b, b), generator=g, dtype=torch.uint8),
-             "centre": torch.randint(0, 255, (B, T, b, b), generator=g, dtype=torch.uint8),
-             "offset": torch.randint(-3, 3, (B, T, 2, b, b), generator=g, dtype=torch.int8)}
+    b = profile.sensors.bev.size
 
     def step() -> None:
         with autocast(torch.device("cpu"), tcfg.precision):
@@ -238,7 +233,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--episodes", type=int, default=8)
     ap.add_argument("--profile", default="small")
-    ap.add_argument("--steps", type=int, default=400)
+    ap.add_argument("--steps", type=int, default=None, help="default: sim 400, train 20, deploy 100")
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")
     args = ap.parse_args(argv)
@@ -250,19 +245,20 @@ def main(argv: list[str] | None = None) -> int:
         bench_collect(args.profile, args.episodes, args.frames or 100)
         return 0
     if args.what == "deploy":
-        bench_deploy(args.checkpoint, args.steps if args.steps != 400 else 100, args.sequence_length)
+        bench_deploy(args.checkpoint, args.steps or 100, args.sequence_length)
         return 0
     if args.what == "train":
-        bench_train(args.profile, args.steps if args.steps != 400 else 20)
+        bench_train(args.profile, args.steps or 20)
         return 0
     if args.what == "traffic":
         bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))
         return 0
     profile = get_profile(args.profile)
-    ours, vehicles = bench_ours(args.profile, args.steps)
-    stock = bench_stock(int(round(vehicles)), args.steps, profile.world.sim_hz, profile.world.policy_hz)
+    steps = args.steps or 400
+    ours, vehicles = bench_ours(args.profile, steps)
+    stock = bench_stock(int(round(vehicles)), steps, profile.world.sim_hz, profile.world.policy_hz)
     print(f"sim benchmark, profile {args.profile}, one core, {profile.world.sim_hz} Hz physics / "
-          f"{profile.world.policy_hz} Hz agent, {args.steps} agent steps each")
+          f"{profile.world.policy_hz} Hz agent, {steps} agent steps each")
     print(f"  ours  (Town05, expert, {vehicles:.1f} vehicles, pedestrians and lights): {ours:8.1f} steps/s")
     print(f"  stock (highway-env intersection-v0, ~{round(vehicles)} vehicles):          {stock:8.1f} steps/s")
     print(f"  cost per step, ours / stock: {stock / ours:.2f}x")

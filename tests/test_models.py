@@ -1,12 +1,12 @@
 """MILE's parts: shapes, the fast splat against the brute-force definition, the balanced KL
 against torch.distributions, observation dropout, and every ablation switch training a step."""
 
-import numpy as np
 import pytest
 import torch
 from torch.distributions import Normal, kl_divergence
 
 from benchmark.config import compose
+from benchmark.data.dataset import synthetic_batch
 from benchmark.models.lift_splat import LiftConfig, LiftSplat, splat_reference
 from benchmark.models.losses import gaussian_kl, kl_balancing
 from benchmark.models.registry import build_model
@@ -16,15 +16,7 @@ from benchmark.sensors.camera import CameraConfig, extrinsics, intrinsics
 
 
 def fake_batch(profile, B=2, T=3, seed=0):
-    g = torch.Generator().manual_seed(seed)
-    h, w = profile.sensors.camera.shape
-    r, s = profile.sensors.route.size, profile.sensors.bev.size
-    return {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
-            "route_map": torch.randint(0, 255, (B, T, r, r), generator=g, dtype=torch.uint8),
-            "speed": torch.rand(B, T, 1, generator=g) * 6, "action": torch.rand(B, T, 2, generator=g) * 2 - 1,
-            "bev": torch.randint(0, 8, (B, T, s, s), generator=g, dtype=torch.uint8),
-            "centre": torch.randint(0, 255, (B, T, s, s), generator=g, dtype=torch.uint8),
-            "offset": torch.randint(-4, 4, (B, T, 2, s, s), generator=g, dtype=torch.int8)}
+    return synthetic_batch(profile.sensors, B, T, seed)
 
 
 def test_fast_splat_equals_brute_force():

@@ -64,3 +64,17 @@ class SequenceDataset(Dataset):
                 window = window.permute(0, 3, 1, 2)  # (T, H, W, 3) -> (T, 3, H, W)
             out[name] = window
         return out
+
+
+def synthetic_batch(sensors, batch: int, sequence_length: int, seed: int = 0) -> dict[str, torch.Tensor]:
+    """Random tensors of a training batch's shapes and dtypes for these sensors (benchmarks, tests)."""
+    g = torch.Generator().manual_seed(seed)
+    B, T = batch, sequence_length
+    h, w = sensors.camera.shape
+    r, s = sensors.route.size, sensors.bev.size
+    return {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
+            "route_map": torch.randint(0, 255, (B, T, r, r), generator=g, dtype=torch.uint8),
+            "speed": torch.rand(B, T, 1, generator=g) * 6, "action": torch.rand(B, T, 2, generator=g) * 2 - 1,
+            "bev": torch.randint(0, 8, (B, T, s, s), generator=g, dtype=torch.uint8),
+            "centre": torch.randint(0, 255, (B, T, s, s), generator=g, dtype=torch.uint8),
+            "offset": torch.randint(-4, 4, (B, T, 2, s, s), generator=g, dtype=torch.int8)}

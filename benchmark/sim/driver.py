@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from highway_env.vehicle.behavior import IDMVehicle
 
-from benchmark.sim.signals import GREEN, RED, YELLOW
+from benchmark.sim.signals import RED, YELLOW
 from benchmark.sim.vehicle import MAX_STEERING, Car
 
 if TYPE_CHECKING:

@@ -114,9 +114,7 @@ class World:
         self.npc_collisions = 0
         self.events: list[Event] = []
         self._stopped_before: set[tuple[str, str]] = set()
-        self.registry: dict[LaneIndex, list[Passage]] = {}
-        self.crossing: set[int] = set()  # crosswalks with someone walking on them
-        self._build_snapshot()
+        self._build_snapshot()  # also the lane registry and the occupied crosswalks
         self.populate(initial=True)
         self._build_snapshot()
 
