@@ -1,9 +1,12 @@
 """Sessions share one environment (.nox/shared), created once with the CPU build of torch
 (.ci/constraints.txt) and refreshed only when pyproject.toml or the constraints change.
 
-    nox -s tests            the test suite
-    nox -s drive -- ARGS    python -m benchmark.drive ARGS
-    nox -s bench -- ARGS    python -m benchmark.bench ARGS
+    nox -s tests                      the test suite
+    nox -s lint                       pyflakes over the package and tests
+    nox -s reproduce_table2 [-- ARGS] python -m benchmark.run ablations/components.yaml ARGS
+                                      (one session per paper table and figure; reproduce_all runs them all)
+    nox -s drive -- ARGS              python -m benchmark.drive ARGS
+    nox -s bench -- ARGS              python -m benchmark.bench ARGS
 """
 
 from __future__ import annotations
@@ -50,3 +53,36 @@ def drive(session: nox.Session) -> None:
 def bench(session: nox.Session) -> None:
     env = shared_env(session)
     session.run("python", "-m", "benchmark.bench", *(session.posargs or ["sim"]), env=env, external=True)
+
+
+# paper result -> the spec that reproduces it (Tables 4 and 5 come from one spec)
+REPRODUCE = {"table1": "baselines", "table2": "components", "table3": "deployment", "table4": "resolution",
+             "table5": "resolution", "table6": "train_town", "table7": "transfuser_setting",
+             "table8": "lav_setting", "figure3": "latent_dim", "figure4": "imagination"}
+
+
+def _reproduce(spec: str):
+    def session(session: nox.Session) -> None:
+        env = shared_env(session)
+        session.run("python", "-m", "benchmark.run", f"ablations/{spec}.yaml", *session.posargs, env=env, external=True)
+
+    session.__doc__ = f"python -m benchmark.run ablations/{spec}.yaml [-- runner arguments, e.g. --profile ci]"
+    return session
+
+
+for _result, _spec in REPRODUCE.items():
+    nox.session(name=f"reproduce_{_result}", venv_backend="none")(_reproduce(_spec))
+
+
+@nox.session(venv_backend="none")
+def reproduce_all(session: nox.Session) -> None:
+    """Every spec once (Tables 4 and 5 share one), in the order of the paper."""
+    env = shared_env(session)
+    for spec in dict.fromkeys(REPRODUCE.values()):
+        session.run("python", "-m", "benchmark.run", f"ablations/{spec}.yaml", *session.posargs, env=env, external=True)
+
+
+@nox.session(venv_backend="none")
+def lint(session: nox.Session) -> None:
+    env = shared_env(session)
+    session.run("python", "-m", "pyflakes", "benchmark", "tests", "noxfile.py", env=env, external=True)

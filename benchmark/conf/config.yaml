@@ -2,6 +2,7 @@
 defaults:
   - model: mile
   - train: default
+  - launcher: local
   - profile: small
   - _self_
 

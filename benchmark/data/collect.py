@@ -38,13 +38,15 @@ MIN_NORM_REWARD = 0.6
 class DataConfig:
     """What is collected; its hash names the data set, so changing any field makes a new one."""
 
-    version: int = 2  # bumped when the simulator's dynamics or the sensors' output change
+    version: int = 3  # bumped when the simulator's dynamics, the sensors or the collection change
     towns: tuple[str, ...] = TRAIN_TOWNS
     weathers: tuple[str, ...] = ("ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset")
     episodes: int = 64
     frames: int = 200  # per episode, at the agent's 5 Hz
     route_length: float = 1500.0  # m of random route (longer than frames need)
     seed: int = 0
+    noise: float = 0.2  # share of frames driven with a steering perturbation (labels stay the expert's)
+    noise_peak: float = 0.1  # largest perturbation, in normalised steering units (x pi/3 rad)
     world: WorldConfig = field(default_factory=WorldConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
@@ -59,6 +61,33 @@ def episode_settings(cfg: DataConfig, index: int) -> tuple[str, str, int]:
     return town, weather, cfg.seed * 1_000_003 + index
 
 
+class SteeringNoise:
+    """Triangular steering perturbations of 1-2 s added to the executed command, never to the label.
+
+    The paper's expert (Roach) is a stochastic RL policy, so its data holds small deviations and
+    their corrections; a deterministic expert's data holds none, and a cloned policy then cannot
+    recover from its own drift. Perturbing what is executed while recording what the expert
+    commands (DART, as in CIL's noise injection) puts those corrections back in the data.
+    """
+
+    def __init__(self, share: float, peak: float, rng: np.random.Generator) -> None:
+        mean_steps = 7.5
+        self.start = share / (mean_steps * (1.0 - share)) if 0 < share < 1 else float(share >= 1)
+        self.peak, self.rng = peak, rng
+        self.pulse: np.ndarray = np.zeros(0)
+
+    def __call__(self) -> float:
+        """The perturbation for this step (0 outside a pulse)."""
+        if self.pulse.size == 0 and self.rng.random() < self.start:
+            n = int(self.rng.integers(5, 11))
+            amplitude = self.peak * self.rng.uniform(0.5, 1.0) * self.rng.choice((-1.0, 1.0))
+            self.pulse = amplitude * (1.0 - np.abs(np.linspace(-1.0, 1.0, n + 2)[1:-1]))
+        if self.pulse.size == 0:
+            return 0.0
+        value, self.pulse = float(self.pulse[0]), self.pulse[1:]
+        return value
+
+
 def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
     """Drive one episode with the expert and write its shard; returns its manifest entry."""
     town, weather, seed = episode_settings(cfg, index)
@@ -66,6 +95,7 @@ def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
                          sensors=cfg.sensors, route_length=cfg.route_length)
     obs, _ = env.reset(seed=seed)
     expert = Expert()
+    noise = SteeringNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(seed))
     frames: dict[str, list[np.ndarray]] = {k: [] for k in obs}
     frames["action"] = []
     collided, steps = False, 0
@@ -75,7 +105,8 @@ def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
         for k, v in obs.items():
             frames[k].append(v)
         frames["action"].append(action)
-        obs, _, term, trunc, info = env.step(action)
+        executed = np.clip(action + np.array([0.0, noise()], dtype=np.float32), -1, 1)
+        obs, _, term, trunc, info = env.step(executed)
         collided |= any(e["type"].startswith("collision") for e in info["events"])
         if term or trunc:
             break

@@ -84,7 +84,11 @@ class MileAgent:
                  "speed": torch.tensor(obs["speed"])[None].float()}
         imagine = self.imagine_steps > 0 and self.tick % self.window >= self.window - self.imagine_steps
         if self.model.rssm is None:
-            out = self.model.heads(self.model.embed(**frame), decode=self.bev_iou)
+            # A model without memory cannot imagine: while MILE imagines, it acts on its last
+            # observed frame (the paper's one-frame baseline of Figure 4).
+            if not imagine or self.state is None:
+                self.state = self.model.embed(**frame)
+            out = self.model.heads(self.state, decode=self.bev_iou)
         elif self.mode == "reset" and not imagine:
             self.frames.append((frame, self.previous))
             out = self._rerun()

@@ -57,15 +57,18 @@ class ImageEncoder(nn.Module):
 
 
 class RouteEncoder(nn.Module):
-    """The route map (B, 1, R, R) to a small vector."""
+    """The route map (B, 1, R, R) to a small vector. The last map is flattened, not pooled: where
+    the route lies relative to the ego (the lateral offset the steering corrects) is position in
+    the map, which a global average would erase."""
 
     def __init__(self, channels: int) -> None:
         super().__init__()
         self.net = nn.Sequential(nn.Conv2d(1, 16, 5, 2, 2), nn.ReLU(inplace=True), nn.Conv2d(16, 32, 5, 2, 2),
-                                 nn.ReLU(inplace=True), nn.Conv2d(32, channels, 3, 2, 1), nn.AdaptiveAvgPool2d(1))
+                                 nn.ReLU(inplace=True), nn.Conv2d(32, 32, 3, 2, 1), nn.ReLU(inplace=True),
+                                 nn.AdaptiveAvgPool2d(8), nn.Flatten(), nn.Linear(32 * 64, channels))
 
     def forward(self, route: torch.Tensor) -> torch.Tensor:
-        return self.net(route).flatten(1)  # (B, channels)
+        return self.net(route)  # (B, channels)
 
 
 class Flatten(nn.Module):

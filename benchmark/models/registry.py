@@ -1,8 +1,10 @@
-"""Models by name (the `model=` config group), each built from its config and the sensors'
-geometry; an unknown name gets the valid ones."""
+"""Models by name (the `model=` config group), each built from its typed config and the sensors'
+geometry; an unknown name gets the valid ones. `model_config` checks a config without building
+the network, so a spec's bad value fails before anything runs."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Callable
 
 from omegaconf import DictConfig, OmegaConf
@@ -13,20 +15,37 @@ from benchmark.sensors.camera import extrinsics, intrinsics
 from benchmark.sensors.suite import SensorConfig
 
 
-def _mile(cfg: dict[str, Any], sensors: SensorConfig) -> nn.Module:
-    from benchmark.models.mile import Mile, MileConfig
+@dataclass(frozen=True)
+class Entry:
+    config: Callable[[], type]  # the config dataclass (imported lazily: models import torch)
+    build: Callable[[Any, SensorConfig], nn.Module]  # typed config, sensors -> model
+
+
+def _mile_config() -> type:
+    from benchmark.models.mile import MileConfig
+
+    return MileConfig
+
+
+def _mile(cfg: Any, sensors: SensorConfig) -> nn.Module:
+    from benchmark.models.mile import Mile
 
     camera = sensors.camera
-    return Mile(build(MileConfig, cfg, "model"), intrinsics(camera), extrinsics(camera), camera.shape,
-                sensors.bev.size, sensors.route.size)
+    return Mile(cfg, intrinsics(camera), extrinsics(camera), camera.shape, sensors.bev.size, sensors.route.size)
 
 
-MODELS: dict[str, Callable[[dict[str, Any], SensorConfig], nn.Module]] = {"mile": _mile}
+MODELS: dict[str, Entry] = {"mile": Entry(_mile_config, _mile)}
 
 
-def build_model(model_cfg: DictConfig | dict, sensors: SensorConfig) -> nn.Module:
+def model_config(model_cfg: DictConfig | dict) -> tuple[str, Any]:
+    """(name, typed config); ConfigError names an unknown model, key or bad value."""
     cfg = OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig) else dict(model_cfg)
     name = cfg.pop("name")
     if name not in MODELS:
         raise ConfigError(f"unknown model {name!r}; valid: {', '.join(MODELS)}")
-    return MODELS[name](cfg, sensors)
+    return name, build(MODELS[name].config(), cfg, "model")
+
+
+def build_model(model_cfg: DictConfig | dict, sensors: SensorConfig) -> nn.Module:
+    name, cfg = model_config(model_cfg)
+    return MODELS[name].build(cfg, sensors)

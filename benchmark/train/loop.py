@@ -150,7 +150,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
         scaler.update()
         scheduler.step()
         step += 1
-        last = {k: float(v) for k, v in losses.items()}
+        last = {k: float(v.detach()) for k, v in losses.items()}
         bar.update(1)
         bar.set_postfix(loss=f"{last['total']:.3f}")
         if step % tcfg.log_every == 0 or step == tcfg.steps:

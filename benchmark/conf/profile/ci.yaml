@@ -8,7 +8,8 @@ sensors:
   route: {size: 32, resolution: 1.5, behind: 8.0, width: 3.0}
   lidar: {size: 16, resolution: 2.0, behind: 8.0, azimuths: 180}
 data: {episodes: 8, frames: 40, route_length: 1000.0}
-eval: {max_route_length: 250.0}
+eval: {max_route_length: 250.0, routes: 2, weathers: 2}  # the first 2 routes and weathers of a spec
+cost: {collect: 20, train: 60, route: 5}  # seconds per unit (per route driven), for --dry-run
 model:
   encoder: {widths: [16, 32, 64, 128], feature_channels: 16, embedding: 128, bev_widths: [16, 32, 64, 128]}
   lift: {grid: 24, resolution: 1.6}

@@ -8,4 +8,5 @@ sensors:
   route: {size: 64, resolution: 0.75, behind: 8.0, width: 2.5}
   lidar: {size: 64, resolution: 0.5, behind: 8.0, azimuths: 360}
 data: {episodes: 2900, frames: 200, route_length: 1500.0}
-eval: {max_route_length: null}
+eval: {max_route_length: null, routes: null, weathers: null}
+cost: {collect: 3600, train: 86400, route: 120}  # seconds per unit (per route driven), for --dry-run: rough, GPU

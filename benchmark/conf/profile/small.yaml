@@ -8,10 +8,11 @@ sensors:
   route: {size: 64, resolution: 0.75, behind: 8.0, width: 2.5}
   lidar: {size: 32, resolution: 1.0, behind: 8.0, azimuths: 360}
 data: {episodes: 128, frames: 200, route_length: 1500.0}
-eval: {max_route_length: 600.0}
+eval: {max_route_length: 600.0, routes: null, weathers: null}  # null: all of a spec's
+cost: {collect: 100, train: 1900, route: 20}  # seconds per unit (per route driven), for --dry-run
 model:
-  encoder: {widths: [32, 64, 128, 256], feature_channels: 32, embedding: 256, bev_widths: [32, 64, 128, 256]}
+  encoder: {widths: [16, 32, 64, 128], feature_channels: 32, embedding: 256, bev_widths: [16, 32, 64, 128]}
   rssm: {hidden: 256, state: 128, action_embedding: 32}
-  decoder: {channels: [128, 128, 64, 32]}
+  decoder: {channels: [64, 64, 32, 16]}
   squeeze: 256
-train: {steps: 2000, batch_size: 8, sequence_length: 4, lr: 3.0e-4, log_every: 20, checkpoint_every: 250}
+train: {steps: 4000, batch_size: 8, sequence_length: 4, lr: 3.0e-4, log_every: 20, checkpoint_every: 250}

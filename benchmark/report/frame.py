@@ -1,0 +1,33 @@
+"""A plan's evaluation records as one table: a row per (variant, seed, mode, imagination ratio),
+the metrics averaged over the weathers (each weather drives the same routes, so this is the
+mean over all routes driven, as the paper reports)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from benchmark.specs.plan import Plan
+from benchmark.specs.records import read_json
+
+KEYS = ["variant", "seed", "mode", "imagination_ratio"]
+
+
+def frame_from_records(plan: Plan, results: Path) -> tuple[pd.DataFrame, list[str]]:
+    """(one row per evaluated model and setting, names of the evaluation units without a result)."""
+    labels = {v.name: v.label for v in plan.spec.variants}
+    rows, missing = [], []
+    for unit in plan.units["evaluate"]:
+        record = read_json(results / f"{unit.id}.json")
+        if record is None or record.get("status") != "done" or record.get("hash") != unit.key:
+            missing.append(unit.name)
+            continue
+        p = unit.payload
+        rows.append({"variant": p["variant"], "seed": p["seed"], "mode": p["mode"] or "privileged",
+                     "imagination_ratio": p["imagination_ratio"], **record["metrics"]})
+    if not rows:
+        return pd.DataFrame(columns=[*KEYS, "label"]), missing
+    frame = pd.DataFrame(rows).groupby(KEYS, sort=False, dropna=False).mean(numeric_only=True).reset_index()
+    frame.insert(1, "label", frame["variant"].map(labels))
+    return frame, missing

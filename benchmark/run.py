@@ -1,0 +1,148 @@
+"""Run an experiment spec: collect -> train -> evaluate -> aggregate -> render.
+
+python -m benchmark.run ablations/latent_dim.yaml [--profile ci|small|paper]
+    [--launcher local|debug|slurm] [--seeds 0,1,2] [--results DIR] [--tables DIR] [--cache DIR]
+    [--dry-run] [--force] [--rerun-failed] [--max-parallel N] [--partial]
+
+Every unit is named by the hash of its resolved config (and an evaluation also by its
+checkpoint), so a rerun skips finished work, a killed run resumes, and changing one variant
+reruns only that variant. Records: results/<spec>/<profile>/; tables and plots:
+paper_tables/<spec>/<profile>/; shards and checkpoints: the cache (MILE_BENCH_CACHE, .cache/).
+Exit codes: 0 done, 1 a unit failed or results are incomplete, 2 bad spec or arguments.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(s) for s in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--seeds: expected comma-separated integers such as 0,1,2, got {text!r}")
+    if len(set(seeds)) != len(seeds) or any(s < 0 for s in seeds):
+        raise argparse.ArgumentTypeError(f"--seeds: expected distinct non-negative integers, got {text!r}")
+    return seeds
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m benchmark.run", description=__doc__.splitlines()[0])
+    ap.add_argument("spec", help="a spec file, e.g. ablations/latent_dim.yaml")
+    ap.add_argument("--profile", default="small")
+    ap.add_argument("--launcher", default="local")
+    ap.add_argument("--seeds", type=_seeds, default=None, help="override the spec's seeds, e.g. 0,1,2")
+    ap.add_argument("--results", default="results", help="records folder (default results/)")
+    ap.add_argument("--tables", default="paper_tables", help="rendered tables and plots (default paper_tables/)")
+    ap.add_argument("--cache", default=None, help="shards and checkpoints (default $MILE_BENCH_CACHE or .cache/)")
+    ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
+    ap.add_argument("--force", action="store_true", help="rerun every unit, cached or not")
+    ap.add_argument("--rerun-failed", action="store_true", help="rerun units whose last run failed")
+    ap.add_argument("--max-parallel", type=int, default=os.cpu_count() or 1, help="jobs at once (default: cores)")
+    ap.add_argument("--partial", action="store_true", help="render even if some seeds or settings are missing")
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    from benchmark.config import ConfigError, compose
+    from benchmark.profiles import PROFILE_NAMES
+    from benchmark.sim.town import TownError, unknown
+    from benchmark.specs.launchers import load_launcher
+    from benchmark.specs.plan import expand
+    from benchmark.specs.schema import SpecError, load_spec
+    from benchmark.specs.units import Context
+
+    try:
+        if args.profile not in PROFILE_NAMES:
+            raise SpecError(unknown("profile", args.profile, list(PROFILE_NAMES)))
+        if args.max_parallel < 1:
+            raise SpecError(f"--max-parallel: must be at least 1, got {args.max_parallel}")
+        launcher = load_launcher(args.launcher)
+        spec = load_spec(args.spec)
+        try:
+            plan = expand(spec, args.profile, args.seeds)
+        except SpecError as err:
+            raise SpecError(f"{args.spec}: {err}") from None
+    except (SpecError, ConfigError, TownError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    from benchmark.specs.paths import cache_dir
+    from benchmark.specs.runner import estimate, run_plan, summary_text
+
+    results = Path(args.results) / spec.spec / args.profile
+    ctx = Context(str(results), str(Path(args.cache) if args.cache else cache_dir()), spec.spec, spec.version, args.profile, args.force)
+    cost = dict(compose([f"profile={args.profile}"]).cost)
+    plan_text = describe(plan, estimate(plan, ctx, cost, args.rerun_failed), args.max_parallel)
+    print(plan_text)
+    if args.dry_run:
+        return 0
+    start = time.perf_counter()
+    reports = run_plan(plan, ctx, launcher, args.max_parallel, args.rerun_failed)
+    print(summary_text(reports, results))
+    code = render(plan, results, Path(args.tables) / spec.spec / args.profile, args.partial)
+    print(f"{spec.spec} on {args.profile}: {time.perf_counter() - start:.0f} s")
+    failed = any(r.failed or r.blocked for r in reports.values())
+    return 1 if failed or code else 0
+
+
+def describe(plan, costs: dict, max_parallel: int) -> str:
+    spec = plan.spec
+    learned = spec.learned
+    modes = len(spec.eval.modes)
+    lines = [f"{spec.spec} (v{spec.version}, {spec.reproduces}), profile {plan.profile}: "
+             f"{len(learned)} trained variant(s) x {len(plan.units['train']) // max(1, len(learned))} seed(s), "
+             f"{modes} deployment mode(s) ({', '.join(spec.eval.modes)}), "
+             f"{len(spec.eval.imagination_ratios)} imagination ratio(s), "
+             f"{len(spec.variants) - len(learned)} privileged row(s)"]
+    ev = plan.units["evaluate"]
+    if ev:
+        first = ev[0].payload
+        towns = ", ".join(f"{s['town']} routes {','.join(map(str, s['routes']))}" for s in first["settings"])
+        weathers = sorted({u.payload["weather"] for u in ev})
+        lines.append(f"  evaluation: {towns}; weathers {', '.join(weathers)}")
+    lines.append(f"  {'stage':>9} {'units':>6} {'cached':>7} {'to run':>7} {'est. cost':>10}")
+    total = 0.0
+    for stage, c in costs.items():
+        total += c["seconds"]
+        lines.append(f"  {stage:>9} {c['units']:>6} {c['cached']:>7} {c['todo']:>7} {_duration(c['seconds']):>10}")
+    lines.append(f"  estimated: {_duration(total)} of work, about {_duration(total / max_parallel)} "
+                 f"with {max_parallel} at once (profile cost figures, benchmark/conf/profile)")
+    return "\n".join(lines)
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+def render(plan, results: Path, out: Path, partial: bool) -> int:
+    """Aggregate and render; refuses (1) when evaluations are missing, unless `partial`."""
+    from benchmark.report.frame import frame_from_records
+    from benchmark.report.render import render_spec
+    from benchmark.specs.paths import REFERENCE_DIR
+
+    frame, missing = frame_from_records(plan, results)
+    if missing and not partial:
+        print(f"not rendering {plan.spec.spec}: {len(missing)} evaluation(s) missing, e.g. "
+              + "; ".join(missing[:5]) + " (rerun, or --partial to render what there is)", file=sys.stderr)
+        return 1
+    if frame.empty:
+        print("nothing to render", file=sys.stderr)
+        return 1
+    paths = render_spec(plan.spec, frame, out, REFERENCE_DIR)
+    print(f"wrote {len(paths)} files to {out}/: " + ", ".join(p.name for p in paths if p.suffix in (".tex", ".png")))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""A spec expanded into units of work, each named by the hash of what determines its result.
+
+Stages: collect (one unit per distinct data config, shared by every variant that uses it) ->
+train (variant x seed) -> evaluate (model x weather x deployment mode x imagination ratio).
+A train unit's hash is that of its resolved config (minus where things are written), so every
+spec that trains the same model shares one checkpoint; an evaluation unit's hash also covers
+the checkpoint's contents (REFERENCE section 6: keyed by arguments alone, a cache goes stale).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from benchmark.config import ConfigError, compose
+from benchmark.profiles import profile_from
+from benchmark.sim.town import TownError
+from benchmark.specs.schema import Spec, SpecError, Variant
+
+NOT_HASHED = ("out", "data_root", "launcher")  # where and how a unit runs, not what it computes
+
+
+def digest(data: Any) -> str:
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode()).hexdigest()[:12]
+
+
+@dataclass(frozen=True)
+class Unit:
+    stage: str  # collect | train | evaluate
+    key: str  # stage-unique hash
+    name: str  # readable: "train no_3d seed 1"
+    payload: dict = field(default_factory=dict)  # what the stage function needs, JSON-able
+    after: tuple[str, ...] = ()  # keys of the units this one needs
+
+    @property
+    def id(self) -> str:
+        return f"{self.stage}-{self.key}"
+
+
+@dataclass
+class Plan:
+    spec: Spec
+    profile: str
+    units: dict[str, list[Unit]]  # stage -> units, in run order
+
+    def all(self) -> list[Unit]:
+        return [u for stage in ("collect", "train", "evaluate") for u in self.units[stage]]
+
+
+def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfig:
+    """The composed and checked config of one trained model: base + profile + the variant's
+    overrides + seed. Every typed config is built here, so a bad value fails before any work."""
+    from benchmark.config import build
+    from benchmark.models.registry import model_config
+    from benchmark.train.loop import TrainConfig
+
+    where = f"variants.{variant.name}.overrides"
+    overrides = variant.overrides_for(profile)
+    try:
+        cfg = compose([f"profile={profile}", *overrides, f"seed={seed}"])
+    except ConfigError as err:
+        raise SpecError(f"{where}: {err}{_allowed(overrides, profile)}") from None
+    try:
+        model_config(cfg.model)
+        build(TrainConfig, cfg.train, "train")
+        profile_from(cfg)
+    except (ConfigError, TownError) as err:
+        raise SpecError(f"{where}: {err}") from None
+    return cfg
+
+
+def _allowed(overrides: tuple[str, ...], profile: str) -> str:
+    """For an override of a key that does not exist: the keys that do, at that level."""
+    from benchmark.config import CONF_DIR
+
+    base = compose([f"profile={profile}"])
+    for o in overrides:
+        path = o.split("=", 1)[0].lstrip("+~").split(".")
+        group = CONF_DIR / path[0]
+        if len(path) == 1 and group.is_dir():
+            return f" ({path[0]} options: {', '.join(sorted(f.stem for f in group.glob('*.yaml')))})"
+        node = base
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, DictConfig) else None
+        if isinstance(node, DictConfig) and path[-1] not in node:
+            return f" ({'.'.join(path[:-1]) or 'config'} has: {', '.join(map(str, node.keys()))})"
+    return ""
+
+
+def config_hash(cfg: DictConfig) -> str:
+    data = OmegaConf.to_container(cfg, resolve=True)
+    return digest({k: v for k, v in data.items() if k not in NOT_HASHED})
+
+
+def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Plan:
+    """Every unit of a spec on a profile. Eval limits of the profile (eval.routes, eval.weathers:
+    the first N of the spec's lists; null = all) keep the ci profile to minutes."""
+    seeds = tuple(seeds if seeds is not None else spec.seeds)
+    base = compose([f"profile={profile}"])
+    limits = OmegaConf.to_container(base.eval, resolve=True)
+    weathers = list(spec.eval.weathers)[: limits.get("weathers") or None]
+    settings = [{"town": s.town, "routes": _routes(s.town, s.routes, limits.get("routes"))} for s in spec.eval.settings]
+    collect: dict[str, Unit] = {}
+    train: list[Unit] = []
+    evaluate: list[Unit] = []
+    for variant in spec.variants:
+        for seed in seeds:
+            if variant.agent != "model":
+                for weather in weathers:
+                    ev = {"agent": variant.agent, "settings": settings, "weather": weather, "seed": seed,
+                          "profile": profile, "mode": None, "imagination_ratio": 0.0}
+                    evaluate.append(Unit("evaluate", digest(ev), f"evaluate {variant.name} seed {seed} {weather}",
+                                         {**ev, "variant": variant.name}))
+                continue
+            cfg = resolved(spec, variant, profile, seed)
+            data = profile_from(cfg).data
+            data_key = data.digest()
+            if data_key not in collect:
+                collect[data_key] = Unit("collect", data_key, f"collect {data_key}",
+                                         {"config": OmegaConf.to_container(cfg, resolve=True)})
+            key = config_hash(cfg)
+            config = OmegaConf.to_container(cfg, resolve=True)
+            train.append(Unit("train", key, f"train {variant.name} seed {seed}",
+                              {"config": config, "variant": variant.name, "seed": seed}, (f"collect-{data_key}",)))
+            for mode in _modes(spec, cfg):
+                for ratio in spec.eval.imagination_ratios:
+                    for weather in weathers:
+                        ev = {"train": key, "settings": settings, "weather": weather, "seed": seed, "mode": mode,
+                              "imagination_ratio": ratio, "noise": spec.eval.noise, "bev_iou": spec.eval.bev_iou,
+                              "profile": profile}
+                        evaluate.append(Unit("evaluate", digest(ev),
+                                             f"evaluate {variant.name} seed {seed} {mode} r={ratio:g} {weather}",
+                                             {**ev, "variant": variant.name}, (f"train-{key}",)))
+    return Plan(spec, profile, {"collect": list(collect.values()), "train": train, "evaluate": evaluate})
+
+
+def _modes(spec: Spec, cfg: DictConfig) -> tuple[str, ...]:
+    """A single-frame model has no state to carry: its deployment modes are all the same one."""
+    return spec.eval.modes if cfg.model.get("recurrent", True) else spec.eval.modes[:1]
+
+
+def _routes(town: str, routes: tuple[int, ...] | None, limit: int | None) -> list[int]:
+    from benchmark.sim.env import road_map_of
+
+    chosen = list(routes) if routes is not None else list(range(len(road_map_of(town).town.routes)))
+    return chosen[:limit] if limit else chosen
+
+
+def unit_from(data: dict) -> Unit:
+    return Unit(data["stage"], data["key"], data["name"], data["payload"], tuple(data["after"]))
+
+
+def unit_to(unit: Unit) -> dict:
+    return asdict(unit)
+
+
+def run_dir(cache: Path, train_key: str) -> Path:
+    return cache / "runs" / train_key

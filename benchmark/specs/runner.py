@@ -1,0 +1,102 @@
+"""The runner: a plan's stages in order (collect -> train -> evaluate), each stage's units
+through a launcher, skipping the units whose records are current. A killed run loses at most
+the unit in flight (and training resumes from its last checkpoint); a failed unit is shown at
+the end and blocks only the units that need it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tqdm import tqdm
+
+from benchmark.specs.launchers import LauncherConfig, launch
+from benchmark.specs.plan import Plan, Unit
+from benchmark.specs.records import read_json
+from benchmark.specs.units import Context, is_current
+
+STAGES = ("collect", "train", "evaluate")
+
+
+@dataclass
+class StageReport:
+    total: int = 0
+    cached: int = 0
+    ran: int = 0
+    failed: list[dict] = field(default_factory=list)  # records of failed or interrupted units
+    blocked: list[str] = field(default_factory=list)  # names of units whose inputs failed
+
+
+def status(unit: Unit, ctx: Context, rerun_failed: bool) -> str:
+    """cached | failed (kept: a deterministic error would repeat) | todo."""
+    record = read_json(ctx.record_path(unit))
+    if not ctx.force and is_current(record, unit, ctx):
+        return "cached"
+    if record is not None and record.get("hash") == unit.key and record.get("status") == "failed" \
+            and not rerun_failed and not ctx.force:
+        return "failed"
+    return "todo"
+
+
+def estimate(plan: Plan, ctx: Context, cost: dict, rerun_failed: bool = False) -> dict[str, dict]:
+    """Per stage: units, cached, to run and the estimated seconds of what is to run."""
+    out = {}
+    for stage in STAGES:
+        units = plan.units[stage]
+        todo = [u for u in units if status(u, ctx, rerun_failed) == "todo"]
+        routes = sum(len(s["routes"]) for u in todo for s in u.payload.get("settings", []))
+        seconds = routes * cost["route"] if stage == "evaluate" else len(todo) * cost[stage]
+        out[stage] = {"units": len(units), "cached": len(units) - len(todo), "todo": len(todo), "seconds": seconds}
+    return out
+
+
+def run_plan(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: int,
+             rerun_failed: bool = False, quiet: bool = False) -> dict[str, StageReport]:
+    reports: dict[str, StageReport] = {}
+    bad: set[str] = set()  # unit ids that failed or were blocked
+    for stage in STAGES:
+        units = plan.units[stage]
+        report = reports[stage] = StageReport(total=len(units))
+        todo = []
+        for unit in units:
+            if any(dep in bad for dep in unit.after):
+                report.blocked.append(unit.name)
+                bad.add(unit.id)
+                continue
+            state = status(unit, ctx, rerun_failed)
+            if state == "cached":
+                report.cached += 1
+            elif state == "failed":
+                report.failed.append(read_json(ctx.record_path(unit)))
+                bad.add(unit.id)
+            else:
+                todo.append(unit)
+        bar = tqdm(total=len(units), initial=len(units) - len(todo), desc=f"{stage:>8}", unit="unit", disable=quiet)
+
+        def done(unit: Unit, record: dict) -> None:
+            if record.get("status") == "done":
+                report.ran += 1
+            else:
+                report.failed.append(record)
+                bad.add(unit.id)
+            bar.update(1)
+            bar.set_postfix_str(unit.name[-40:])
+
+        launch(todo, ctx, launcher, max_parallel, done)
+        bar.close()
+    return reports
+
+
+def summary_text(reports: dict[str, StageReport], results: Path) -> str:
+    lines = [f"{'stage':>9} {'units':>6} {'cached':>7} {'ran':>5} {'failed':>7} {'blocked':>8}"]
+    for stage, r in reports.items():
+        lines.append(f"{stage:>9} {r.total:>6} {r.cached:>7} {r.ran:>5} {len(r.failed):>7} {len(r.blocked):>8}")
+    failures = [rec for r in reports.values() for rec in r.failed]
+    for rec in failures:
+        last = (rec.get("error") or "").strip().splitlines()[-1:] or ["(no message)"]
+        lines.append(f"FAILED {rec['name']} [{rec['status']}]: {last[0]}")
+        lines.append(f"       record: {results / (rec['unit'] + '.json')}")
+    if failures:
+        lines.append("rerun with --rerun-failed after a fix (interrupted units rerun anyway)")
+    return "\n".join(lines)

@@ -1,0 +1,160 @@
+"""What each unit does, and its record. `execute` is the one entry point every launcher calls,
+in-process or in a submitit job: it takes the unit's lock, returns the finished record when there
+is one, otherwise runs the stage and writes the record (status done or failed, with the traceback).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import time
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+
+from benchmark.specs.plan import Unit, run_dir
+from benchmark.specs.records import environment, locked, read_json, write_json
+
+# infraction type -> the per-km metric key of Table 5
+PER_KM = {"red_light": "red_light_per_km", "collision_vehicle": "vehicle_collision_per_km",
+          "collision_pedestrian": "pedestrian_collision_per_km"}
+SCORES = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward")
+
+
+@dataclass(frozen=True)
+class Context:
+    """Where a unit reads and writes, and which spec it runs for (JSON-able, travels to jobs)."""
+
+    results: str  # results/<spec>/<profile>
+    cache: str  # shards and checkpoints
+    spec: str
+    spec_version: int
+    profile: str
+    force: bool = False
+
+    def record_path(self, unit: Unit) -> Path:
+        return Path(self.results) / f"{unit.id}.json"
+
+
+def execute(unit: Unit, ctx: Context) -> dict:
+    """Run `unit` unless a valid record of it exists; returns its record."""
+    path = ctx.record_path(unit)
+    with locked(Path(ctx.results) / ".locks" / f"{unit.id}.lock"):
+        record = read_json(path)
+        if not ctx.force and is_current(record, unit, ctx):  # another runner finished it meanwhile
+            return record
+        start = time.perf_counter()
+        try:
+            result, status, error = STAGES[unit.stage](unit, ctx), "done", None
+        except Exception:  # recorded and shown at the end; the other units go on
+            result, status, error = {}, "failed", traceback.format_exc()
+        record = {"unit": unit.id, "stage": unit.stage, "name": unit.name, "hash": unit.key,
+                  "spec": ctx.spec, "spec_version": ctx.spec_version, "profile": ctx.profile,
+                  "payload": unit.payload, "status": status, "error": error, **result,
+                  "wall_seconds": round(time.perf_counter() - start, 2), "finished_at": time.time(),
+                  **environment()}
+        write_json(path, record)
+        return record
+
+
+def is_current(record: dict | None, unit: Unit, ctx: Context) -> bool:
+    """A finished record counts while its hash matches and, for an evaluation, its checkpoint is
+    the one on disk now (a retrained model makes its evaluations stale)."""
+    if record is None or record.get("hash") != unit.key or record.get("status") != "done":
+        return False
+    if unit.stage == "evaluate" and "train" in unit.payload:
+        return record.get("checkpoint_sha256") == checkpoint_sha256(Path(ctx.cache), unit.payload["train"])
+    if unit.stage == "train":
+        return (run_dir(Path(ctx.cache), unit.key) / "checkpoint.pt").exists()
+    return True
+
+
+def checkpoint_sha256(cache: Path, train_key: str) -> str | None:
+    path = run_dir(cache, train_key) / "checkpoint.pt"
+    if not path.exists():
+        return None
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+# ---------------------------------------------------------------- stages
+def _collect(unit: Unit, ctx: Context) -> dict:
+    from omegaconf import OmegaConf
+
+    from benchmark.data.collect import collect
+    from benchmark.profiles import profile_from
+
+    profile = profile_from(OmegaConf.create(unit.payload["config"]))
+    root = collect(profile.data, Path(ctx.cache) / "data", quiet=True)
+    manifest = read_json(root / "manifest.json") or {}
+    return {"metrics": {"shards": len(manifest.get("shards", [])), "frames": manifest.get("frames")}}
+
+
+def _train(unit: Unit, ctx: Context) -> dict:
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    from omegaconf import OmegaConf
+
+    from benchmark.train.loop import train
+
+    cache = Path(ctx.cache)
+    if ctx.force:
+        shutil.rmtree(run_dir(cache, unit.key), ignore_errors=True)
+    result = train(OmegaConf.create(unit.payload["config"]), run_dir(cache, unit.key), cache / "data", quiet=True)
+    return {"metrics": result, "checkpoint": str(run_dir(cache, unit.key)),
+            "checkpoint_sha256": checkpoint_sha256(cache, unit.key)}
+
+
+def _evaluate(unit: Unit, ctx: Context) -> dict:
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    import torch
+
+    from benchmark.evaluate.agents import MileAgent, Privileged, load_checkpoint
+    from benchmark.evaluate.closed_loop import drive_routes
+    from benchmark.profiles import get_profile
+
+    torch.set_num_threads(1)
+    p = unit.payload
+    extra = {}
+    if "agent" in p:
+        profile = get_profile(p["profile"])
+
+        def make_agent():
+            return Privileged(p["agent"])
+    else:
+        cache = Path(ctx.cache)
+        extra["checkpoint_sha256"] = checkpoint_sha256(cache, p["train"])
+        model, profile, cfg = load_checkpoint(run_dir(cache, p["train"]))
+        T = int(cfg.train.sequence_length)
+
+        def make_agent():
+            return MileAgent(model, profile.sensors, p["mode"], T, p["noise"], p["imagination_ratio"],
+                             profile.world.policy_hz, p["seed"], p["bev_iou"])
+    routes = []
+    for setting in p["settings"]:
+        routes += drive_routes(make_agent, setting["town"], p["weather"], setting["routes"], p["seed"], profile)["routes"]
+    return {"metrics": route_metrics(routes), "routes": [_brief(r) for r in routes], **extra}
+
+
+def route_metrics(routes: list[dict]) -> dict:
+    """The table metrics of a list of route results (means over routes, as the paper)."""
+    from benchmark import metrics
+
+    agg = metrics.aggregate(routes)
+    out = {k: agg[k] for k in SCORES}
+    out.update({key: agg["infractions_per_km"][kind] for kind, key in PER_KM.items()})
+    for key in ("inference_hz", "bev_iou"):
+        if all(key in r for r in routes):
+            out[key] = sum(r[key] for r in routes) / len(routes)
+    return out
+
+
+def _brief(route: dict) -> dict:
+    keep = ("town", "route", "weather", "seed", *SCORES, "km", "termination", "infractions", "wall_seconds")
+    return {k: route[k] for k in keep if k in route}
+
+
+STAGES = {"collect": _collect, "train": _train, "evaluate": _evaluate}

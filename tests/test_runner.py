@@ -1,0 +1,121 @@
+"""The runner end to end on the ci profile: a tiny spec is collected, trained, driven and
+rendered; a rerun is all cached; changing one variant reruns only it; a run killed during
+training resumes to the same results as an uninterrupted one."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from benchmark.run import main
+
+STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=4"]
+
+
+def tiny_spec(path: Path, kl: float = 0.0, expert: bool = True) -> Path:
+    variants = [{"name": "mile", "label": "MILE", "overrides": STEPS},
+                {"name": "no_kl", "label": "No prior/post. matching", "overrides": [*STEPS, f"model.losses.kl={kl}"]}]
+    if expert:
+        variants.append({"name": "expert", "label": "Expert", "agent": "expert"})
+    spec = {"spec": "tiny", "version": 1, "reproduces": "Table 2", "variants": variants, "seeds": [0, 1],
+            "eval": {"settings": [{"town": "Town05", "routes": [0]}], "weathers": ["CloudyNoon"]},
+            "render": [{"kind": "table", "name": "table2", "reference": "table2", "baseline": "mile"}]}
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+def records(results: Path) -> dict[str, dict]:
+    return {p.stem: json.loads(p.read_text()) for p in sorted(results.glob("*.json"))}
+
+
+@pytest.fixture(scope="module")
+def first_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("runner")
+    os.environ["MILE_BENCH_CACHE"] = str(root / "cache")
+    args = [str(tiny_spec(root / "tiny.yaml")), "--profile", "ci", "--launcher", "debug",
+            "--results", str(root / "results"), "--tables", str(root / "tables")]
+    start = time.perf_counter()
+    code = main(args)
+    return root, args, code, time.perf_counter() - start
+
+
+def test_a_spec_runs_to_its_table(first_run):
+    root, _, code, _ = first_run
+    assert code == 0
+    recs = records(root / "results" / "tiny" / "ci")
+    stages = [r["stage"] for r in recs.values()]
+    assert stages.count("collect") == 1 and stages.count("train") == 4 and stages.count("evaluate") == 6
+    assert all(r["status"] == "done" for r in recs.values())
+    some = next(r for r in recs.values() if r["stage"] == "train")
+    assert some["git"]["commit"] and some["versions"]["torch"] and some["payload"]["config"]["seed"] in (0, 1)
+    tex = (root / "tables" / "tiny" / "ci" / "table2.tex").read_text()
+    assert "\\toprule" in tex and "MILE" in tex and "Expert" in tex and "$\\pm$" in tex
+    assert (root / "tables" / "tiny" / "ci" / "table2_paper_vs_ours.md").exists()
+
+
+def test_a_rerun_is_all_cached(first_run, capsys):
+    root, args, _, _ = first_run
+    before = records(root / "results" / "tiny" / "ci")
+    start = time.perf_counter()
+    assert main(args) == 0
+    assert time.perf_counter() - start < 30
+    assert records(root / "results" / "tiny" / "ci") == before  # nothing ran again
+    assert "to run" in capsys.readouterr().out
+
+
+def test_changing_one_variant_reruns_only_that_variant(first_run):
+    root, args, _, _ = first_run
+    results = root / "results" / "tiny" / "ci"
+    before = records(results)
+    tiny_spec(root / "tiny.yaml", kl=0.5)
+    assert main(args) == 0
+    after = records(results)
+    new = sorted(after[k]["name"] for k in after.keys() - before.keys())
+    assert new == ["evaluate no_kl seed 0 recurrent r=0 CloudyNoon", "evaluate no_kl seed 1 recurrent r=0 CloudyNoon",
+                   "train no_kl seed 0", "train no_kl seed 1"]
+    assert all(after[k] == before[k] for k in before)  # earlier results intact
+
+
+def run_cli(args: list[str], cache: Path) -> subprocess.Popen:
+    env = {**os.environ, "MILE_BENCH_CACHE": str(cache), "OMP_WAIT_POLICY": "PASSIVE"}
+    return subprocess.Popen([sys.executable, "-m", "benchmark.run", *args], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def test_a_killed_run_resumes_to_identical_results(first_run, tmp_path):
+    """SIGKILL the runner once training has written a checkpoint, rerun: the evaluation records
+    equal those of the uninterrupted first run (same data, same checkpoints, same driving;
+    only the measured inference frequency differs)."""
+    root, _, _, _ = first_run
+    cache = tmp_path / "cache"
+    spec = tiny_spec(tmp_path / "tiny.yaml", expert=False)
+    args = [str(spec), "--profile", "ci", "--launcher", "debug", "--results", str(tmp_path / "results"),
+            "--tables", str(tmp_path / "tables"), "--seeds", "0"]
+    # share the collected data with the first run, so this test trains and drives only
+    (cache / "data").parent.mkdir(parents=True, exist_ok=True)
+    os.symlink(root / "cache" / "data", cache / "data")
+    proc = run_cli(args, cache)
+    deadline = time.time() + 300
+    while not list((cache / "runs").glob("*/checkpoint.pt")) and time.time() < deadline:
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert not (tmp_path / "tables" / "tiny" / "ci" / "table2.tex").exists()  # it died mid-training
+    assert run_cli(args, cache).wait() == 0
+    resumed = records(tmp_path / "results" / "tiny" / "ci")
+    first = records(root / "results" / "tiny" / "ci")
+    mile = [k for k, r in resumed.items() if r["stage"] == "evaluate" and r["payload"]["variant"] == "mile"]
+    assert mile
+    for key in mile:
+        timing = ("inference_hz",)  # wall-clock, the one figure a rerun cannot repeat
+        same = {k: v for k, v in resumed[key]["metrics"].items() if k not in timing}
+        assert same == {k: v for k, v in first[key]["metrics"].items() if k not in timing}
+        assert resumed[key]["checkpoint_sha256"] == first[key]["checkpoint_sha256"]

@@ -1,0 +1,132 @@
+"""Specs: validation before anything runs, the plans of the paper's specs, and the records'
+atomicity and locking."""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+from pathlib import Path
+
+import pytest
+import yaml
+
+from benchmark.run import main
+from benchmark.specs.paths import SPECS_DIR
+from benchmark.specs.plan import Unit, expand
+from benchmark.specs.records import read_json, write_json
+from benchmark.specs.schema import SpecError, load_spec
+from benchmark.specs.units import Context, execute
+
+PAPER_SPECS = ("baselines", "components", "deployment", "latent_dim", "imagination", "resolution", "train_town",
+               "transfuser_setting", "lav_setting")
+NEEDS_BASELINES = ("baselines", "train_town", "transfuser_setting", "lav_setting")  # issue 6
+
+MINIMAL = {"spec": "t", "version": 1, "reproduces": "Table 2", "variants": [{"name": "mile"}],
+           "render": [{"kind": "table", "name": "t"}]}
+
+
+def write_spec(tmp_path: Path, data: dict) -> Path:
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_every_paper_spec_is_valid():
+    for name in PAPER_SPECS:
+        spec = load_spec(SPECS_DIR / f"{name}.yaml")
+        assert spec.spec == name and spec.seeds == (0, 1, 2)
+
+
+@pytest.mark.parametrize("name,train,evaluate,modes", [
+    ("latent_dim", 12, 48, ("reset", "recurrent")),  # 4 variants x 3 seeds; x 2 modes x 2 weathers
+    ("components", 18, 42, ("recurrent",)),  # 6 x 3; + the expert's 3 seeds, x 2 weathers
+    ("deployment", 3, 18, ("reset", "recurrent", "recurrent_noise")),
+    ("imagination", 6, 84, ("recurrent",)),  # each: 3 seeds x 7 ratios x 2 weathers
+    ("resolution", 12, 30, ("recurrent",)),
+])
+def test_plans_of_the_paper_specs(name, train, evaluate, modes):
+    plan = expand(load_spec(SPECS_DIR / f"{name}.yaml"), "ci")
+    assert len(plan.units["train"]) == train
+    assert len(plan.units["evaluate"]) == evaluate
+    assert {u.payload["mode"] for u in plan.units["evaluate"] if "train" in u.payload} == set(modes)
+    assert len({u.key for u in plan.all()}) == len(plan.all())  # every unit is distinct
+
+
+def test_resolutions_collect_their_own_data():
+    plan = expand(load_spec(SPECS_DIR / "resolution.yaml"), "ci")
+    assert len(plan.units["collect"]) == 4
+
+
+def test_specs_that_need_the_baselines_say_so():
+    for name in NEEDS_BASELINES:
+        with pytest.raises(SpecError, match=r"model options: .*mile"):
+            expand(load_spec(SPECS_DIR / f"{name}.yaml"), "ci")
+
+
+def test_changing_one_variant_changes_only_its_units():
+    spec = load_spec(SPECS_DIR / "components.yaml")
+    before = {u.name: u.key for u in expand(spec, "ci").all()}
+    data = yaml.safe_load((SPECS_DIR / "components.yaml").read_text())
+    data["variants"][3]["overrides"] = ["model.losses.kl=0.5"]  # no_kl
+    from benchmark.specs.schema import _normalise, validate
+
+    after = {u.name: u.key for u in expand(validate(_normalise(data)), "ci").all()}
+    changed = {name for name in before if before[name] != after[name]}
+    assert changed and all("no_kl" in name for name in changed)
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"variantz": []}, "unknown key 'variantz'; allowed: spec, version"),
+    ({"seeds": None}, "seeds: needs a non-empty list"),
+    ({"seeds": []}, "seeds: needs a non-empty list"),
+    ({"version": "one"}, "spec.version: expected an integer"),
+    ({"eval": {"modes": ["resett"]}}, "did you mean 'reset'"),
+    ({"eval": {"weathers": ["Sunny"]}}, "unknown weather 'Sunny'"),
+    ({"eval": {"settings": [{"town": "Town05", "routes": [99]}]}}, "Town05 has routes 0-9"),
+    ({"variants": [{"name": "mile", "overrides": ["model.losses.kll=0"]}]}, "model.losses has: action"),
+    ({"variants": [{"name": "mile", "overrides": ["model.losses.kl=abc"]}]}, "model.losses.kl: expected a number"),
+    ({"variants": [{"name": "mile", "agent": "robot"}]}, "unknown agent 'robot'"),
+    ({"render": [{"kind": "pie", "name": "t"}]}, "unknown render kind 'pie'"),
+    ({"render": [{"kind": "table", "name": "t", "metrics": ["score"]}]}, "unknown metric 'score'"),
+])
+def test_bad_specs_fail_before_running_with_exit_code_2(tmp_path, capsys, change, message):
+    results = tmp_path / "results"
+    code = main([str(write_spec(tmp_path, {**MINIMAL, **change})), "--profile", "ci", "--results", str(results)])
+    assert code == 2
+    assert message in capsys.readouterr().err
+    assert not results.exists()  # nothing ran
+
+
+def test_dry_run_prints_the_plan(capsys):
+    assert main([str(SPECS_DIR / "latent_dim.yaml"), "--profile", "ci", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "4 trained variant(s) x 3 seed(s), 2 deployment mode(s) (reset, recurrent)" in out
+    assert "train     12" in out and "evaluate     48" in out
+
+
+def test_records_are_written_whole(tmp_path):
+    path = tmp_path / "r.json"
+    write_json(path, {"a": 1})
+    assert read_json(path) == {"a": 1} and [p.name for p in tmp_path.iterdir()] == ["r.json"]
+    path.write_text('{"a": 1, "b"')  # a half-written record (e.g. a full disk)
+    assert read_json(path) is None  # counts as missing, so the unit runs again
+
+
+def _execute(args: tuple[dict, dict]) -> dict:
+    unit, ctx = args
+    return execute(Unit(**unit), Context(**ctx))
+
+
+def test_two_runners_on_one_results_folder_run_a_unit_once(tmp_path):
+    """Both processes execute the same expert evaluation; the lock makes the second find the
+    first one's record, so there is one run and one whole record."""
+    plan = expand(load_spec(SPECS_DIR / "components.yaml"), "ci", seeds=(0,))
+    unit = next(u for u in plan.units["evaluate"] if u.payload.get("agent") == "expert")
+    unit = Unit(unit.stage, unit.key, unit.name, {**unit.payload, "settings": [{"town": "Town05", "routes": [0]}]})
+    ctx = Context(str(tmp_path / "results"), str(tmp_path / "cache"), "components", 1, "ci")
+    args = ({"stage": unit.stage, "key": unit.key, "name": unit.name, "payload": unit.payload}, ctx.__dict__)
+    with mp.get_context("spawn").Pool(2) as pool:
+        a, b = pool.map(_execute, [args, args])
+    assert a["status"] == "done" and a == b  # the same record: the second runner did not run it again
+    record = json.loads(ctx.record_path(unit).read_text())
+    assert record["finished_at"] == a["finished_at"] and record["metrics"]["driving_score"] > 0
