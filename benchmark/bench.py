@@ -25,6 +25,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import argparse  # noqa: E402
+import importlib  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
@@ -60,7 +61,7 @@ def bench_ours(profile_name: str, steps: int, town: str = "Town05") -> tuple[flo
 
 def bench_stock(vehicles: int, steps: int, sim_hz: int, policy_hz: int) -> float:
     """steps/s of highway-env's intersection-v0 holding about `vehicles` vehicles."""
-    import highway_env  # noqa: F401  (registers the envs)
+    importlib.import_module("highway_env")  # registers the stock envs
 
     env = gym.make("intersection-v0", config={
         "initial_vehicle_count": max(vehicles - 1, 1), "spawn_probability": 0.6,

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 
 from benchmark.run import main
@@ -118,4 +119,26 @@ def test_a_killed_run_resumes_to_identical_results(first_run, tmp_path):
         timing = ("inference_hz",)  # wall-clock, the one figure a rerun cannot repeat
         same = {k: v for k, v in resumed[key]["metrics"].items() if k not in timing}
         assert same == {k: v for k, v in first[key]["metrics"].items() if k not in timing}
-        assert resumed[key]["checkpoint_sha256"] == first[key]["checkpoint_sha256"]
+    # the same weights (torch.save's bytes may differ for equal contents, so compare tensors)
+    train_key = resumed[mile[0]]["payload"]["train"]
+    a, b = (torch.load(c / "runs" / train_key / "checkpoint.pt", weights_only=False)["model"]
+            for c in (root / "cache", cache))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_the_local_launcher_gives_the_debug_launchers_results(tmp_path):
+    """The same expert-only spec through submitit local jobs (2 at once) and in-process."""
+    spec = {"spec": "expert_only", "version": 1, "reproduces": "Table 2",
+            "variants": [{"name": "expert", "label": "Expert", "agent": "expert"}], "seeds": [0, 1],
+            "eval": {"settings": [{"town": "Town05", "routes": [0]}], "weathers": ["CloudyNoon"]},
+            "render": [{"kind": "table", "name": "t", "baseline": None}]}
+    path = tmp_path / "e.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    metrics = {}
+    for launcher in ("local", "debug"):
+        args = [str(path), "--profile", "ci", "--launcher", launcher, "--max-parallel", "2", "--cache",
+                str(tmp_path / "cache"), "--results", str(tmp_path / launcher), "--tables", str(tmp_path / "tables")]
+        assert main(args) == 0
+        recs = records(tmp_path / launcher / "expert_only" / "ci")
+        metrics[launcher] = {k: r["metrics"] for k, r in recs.items()}
+    assert len(metrics["local"]) == 2 and metrics["local"] == metrics["debug"]

@@ -16,4 +16,4 @@ model:
   rssm: {hidden: 128, state: 64, action_embedding: 16}
   decoder: {channels: [64, 32, 16]}
   squeeze: 128
-train: {steps: 150, batch_size: 4, sequence_length: 4, lr: 1.0e-3, log_every: 10, checkpoint_every: 50, precision: fp32}  # bf16 convolutions are slower than fp32 at this size
+train: {steps: 150, batch_size: 4, sequence_length: 4, lr: 1.0e-3, log_every: 10, checkpoint_every: 50, precision: fp32, threads: 1}  # bf16 convolutions are slower than fp32 at this size
