@@ -171,17 +171,20 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
 
 @torch.no_grad()
 def open_loop(model, root: Path, shards: list[str], T: int, device: torch.device, precision: str) -> dict:
-    """Validation action L1, BEV IoU (mean over the classes present) and KL on held-out episodes."""
+    """Validation action L1, steering correlation, BEV IoU (mean over the classes present) and KL
+    on held-out episodes."""
     if not shards:
         return {}
     data = SequenceDataset(root, T, stride=T, shards=shards)
     model.eval()
-    action_err, kl, inter, union = [], [], torch.zeros(8), torch.zeros(8)
+    action_err, kl, inter, union, steer = [], [], torch.zeros(8), torch.zeros(8), []
     for start in range(0, len(data), 8):
         batch = collate([data[i] for i in range(start, min(start + 8, len(data)))], device)
         with autocast(device, precision):
             out = model(batch)
-        action_err.append((out["action"].float() - batch["action"].flatten(0, 1).float()).abs().mean().item())
+        target = batch["action"].flatten(0, 1).float()
+        action_err.append((out["action"].float() - target).abs().mean().item())
+        steer.append(torch.stack([out["action"].float()[:, 1], target[:, 1]]))
         if "prior" in out:
             kl.append(kl_balancing(out["posterior"], out["prior"], 0.5).item())
         if "bev" in out:
@@ -191,7 +194,11 @@ def open_loop(model, root: Path, shards: list[str], T: int, device: torch.device
                 inter[c] += ((pred == c) & (target == c)).sum()
                 union[c] += ((pred == c) | (target == c)).sum()
     model.train()
-    result = {"val_action_l1": float(np.mean(action_err))}
+    # Whether the policy steers at all: a constant steering output scores 0 here however low its L1.
+    pred, target = torch.cat(steer, dim=1).numpy()
+    both_vary = pred.std() > 0 and target.std() > 0
+    result = {"val_action_l1": float(np.mean(action_err)),
+              "val_steer_corr": float(np.corrcoef(pred, target)[0, 1]) if both_vary else 0.0}
     if kl:
         result["val_kl"] = float(np.mean(kl))
     present = union > 0
