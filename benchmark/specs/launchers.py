@@ -22,7 +22,7 @@ import submitit
 
 from benchmark.config import CONF_DIR, build
 from benchmark.specs.plan import Unit, unit_from, unit_to
-from benchmark.specs.records import write_json
+from benchmark.specs.records import read_json, write_json
 from benchmark.specs.units import Context, execute
 
 LAUNCHERS = tuple(sorted(p.stem for p in (CONF_DIR / "launcher").glob("*.yaml")))
@@ -108,8 +108,6 @@ def _wait(running: dict, ctx: Context, on_done: Callable[[Unit, dict], None], un
 
 def interrupted(unit: Unit, ctx: Context, error: str) -> dict:
     """The record of a unit whose job died before writing one; a rerun runs it again."""
-    from benchmark.specs.records import read_json
-
     path = ctx.record_path(unit)
     record = read_json(path)
     if record is not None and record.get("hash") == unit.key and record.get("status") == "done":

@@ -11,6 +11,7 @@ import shutil
 import time
 import traceback
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 from benchmark.specs.plan import Unit, run_dir
@@ -74,6 +75,13 @@ def checkpoint_sha256(cache: Path, train_key: str) -> str | None:
     path = run_dir(cache, train_key) / "checkpoint.pt"
     if not path.exists():
         return None
+    stat = path.stat()
+    return _sha256(str(path), stat.st_mtime_ns, stat.st_size)
+
+
+@lru_cache(maxsize=256)
+def _sha256(path: str, mtime_ns: int, size: int) -> str:
+    """Hashed once per file version: a plan checks one checkpoint for each of its evaluations."""
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
