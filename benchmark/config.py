@@ -1,6 +1,7 @@
-"""Configs: the hydra tree in benchmark/conf (groups model, train, profile) composed with
-`hydra.compose`, and typed dataclasses built from it. A key the dataclass does not have is an
-error that names the key and the allowed ones, so a typo never passes silently."""
+"""Configs: the hydra tree in benchmark/conf (groups model, train, world, sensors, data, eval,
+launcher, profile) composed with `hydra.compose`, and typed dataclasses built from it. A key
+the dataclass does not have is an error that names the key and the allowed ones, so a typo
+never passes silently."""
 
 from __future__ import annotations
 

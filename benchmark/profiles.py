@@ -1,6 +1,7 @@
 """The three scales, one code path: `ci` (minutes on 2 cores), `small` (the default, a laptop
-CPU), `paper` (the paper's sizes). A profile is one hydra file (benchmark/conf/profile/); this
-module builds the typed configs of the world, sensors and data from it."""
+CPU), `paper` (the paper's sizes). A profile (benchmark/conf/profile/) picks its option of the
+world, sensors, data and eval groups and sets the model's and training's sizes; this module
+builds the typed configs of the world, sensors and data from the composed config."""
 
 from __future__ import annotations
 

@@ -3,7 +3,11 @@ defaults:
   - model: mile
   - train: default
   - launcher: local
-  - profile: small
+  - world: small
+  - sensors: small
+  - data: small
+  - eval: small
+  - profile: small  # selects its own world, sensors, data and eval
   - _self_
 
 seed: 0

@@ -1,0 +1,4 @@
+# The expert data set: episodes x frames of random routes in the train towns. Profile paper.
+episodes: 2900
+frames: 200
+route_length: 1500.0

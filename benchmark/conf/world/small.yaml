@@ -1,0 +1,7 @@
+# The world: simulation rates, the simulated radius around the ego, traffic and jaywalking. Profile small.
+sim_hz: 10
+policy_hz: 5
+radius: 60.0
+traffic_scale: 1.0
+jaywalk_probability: 0.3
+spawn_gap: 12.0
