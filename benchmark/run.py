@@ -77,7 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     from benchmark.specs.runner import estimate, run_plan, summary_text
 
     results = Path(args.results) / spec.spec / args.profile
-    ctx = Context(str(results), str(Path(args.cache) if args.cache else cache_dir()), spec.spec, spec.version, args.profile, args.force)
+    cache = Path(args.cache) if args.cache else cache_dir()
+    ctx = Context(str(results), str(cache), spec.spec, spec.version, args.profile, args.force)
     cost = dict(compose([f"profile={args.profile}"]).cost)
     plan_text = describe(plan, estimate(plan, ctx, cost, args.rerun_failed), args.max_parallel)
     print(plan_text)

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -69,7 +70,9 @@ def test_a_rerun_is_all_cached(first_run, capsys):
     assert main(args) == 0
     assert time.perf_counter() - start < 30
     assert records(root / "results" / "tiny" / "ci") == before  # nothing ran again
-    assert "to run" in capsys.readouterr().out
+    out = capsys.readouterr().out  # the summary: units, cached, ran, failed, blocked per stage
+    for stage, n in (("collect", 1), ("train", 4), ("evaluate", 6)):
+        assert re.search(rf"^\s*{stage}\s+{n}\s+{n}\s+0\s+0\s+0$", out, re.M), out
 
 
 def test_changing_one_variant_reruns_only_that_variant(first_run):

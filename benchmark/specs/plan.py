@@ -23,6 +23,7 @@ from benchmark.sim.town import TownError
 from benchmark.specs.schema import Spec, SpecError, Variant
 
 NOT_HASHED = ("out", "data_root", "launcher")  # where and how a unit runs, not what it computes
+STAGES = ("collect", "train", "evaluate")
 
 
 def digest(data: Any) -> str:
@@ -35,7 +36,7 @@ class Unit:
     key: str  # stage-unique hash
     name: str  # readable: "train no_3d seed 1"
     payload: dict = field(default_factory=dict)  # what the stage function needs, JSON-able
-    after: tuple[str, ...] = ()  # keys of the units this one needs
+    after: tuple[str, ...] = ()  # ids of the units this one needs
 
     @property
     def id(self) -> str:
@@ -49,7 +50,7 @@ class Plan:
     units: dict[str, list[Unit]]  # stage -> units, in run order
 
     def all(self) -> list[Unit]:
-        return [u for stage in ("collect", "train", "evaluate") for u in self.units[stage]]
+        return [u for stage in STAGES for u in self.units[stage]]
 
 
 def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfig:
@@ -92,9 +93,9 @@ def _allowed(overrides: tuple[str, ...], profile: str) -> str:
     return ""
 
 
-def config_hash(cfg: DictConfig) -> str:
-    data = OmegaConf.to_container(cfg, resolve=True)
-    return digest({k: v for k, v in data.items() if k not in NOT_HASHED})
+def config_hash(config: dict) -> str:
+    """The hash of a resolved config (a plain dict) without where and how it runs."""
+    return digest({k: v for k, v in config.items() if k not in NOT_HASHED})
 
 
 def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Plan:
@@ -118,13 +119,11 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
                                          {**ev, "variant": variant.name}))
                 continue
             cfg = resolved(spec, variant, profile, seed)
-            data = profile_from(cfg).data
-            data_key = data.digest()
-            if data_key not in collect:
-                collect[data_key] = Unit("collect", data_key, f"collect {data_key}",
-                                         {"config": OmegaConf.to_container(cfg, resolve=True)})
-            key = config_hash(cfg)
             config = OmegaConf.to_container(cfg, resolve=True)
+            data_key = profile_from(cfg).data.digest()
+            if data_key not in collect:
+                collect[data_key] = Unit("collect", data_key, f"collect {data_key}", {"config": config})
+            key = config_hash(config)
             train.append(Unit("train", key, f"train {variant.name} seed {seed}",
                               {"config": config, "variant": variant.name, "seed": seed}, (f"collect-{data_key}",)))
             for mode in _modes(spec, cfg):

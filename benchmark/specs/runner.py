@@ -12,11 +12,9 @@ from pathlib import Path
 from tqdm import tqdm
 
 from benchmark.specs.launchers import LauncherConfig, launch
-from benchmark.specs.plan import Plan, Unit
+from benchmark.specs.plan import STAGES, Plan, Unit
 from benchmark.specs.records import read_json
 from benchmark.specs.units import Context, is_current
-
-STAGES = ("collect", "train", "evaluate")
 
 
 @dataclass
@@ -44,10 +42,11 @@ def estimate(plan: Plan, ctx: Context, cost: dict, rerun_failed: bool = False) -
     out = {}
     for stage in STAGES:
         units = plan.units[stage]
-        todo = [u for u in units if status(u, ctx, rerun_failed) == "todo"]
+        states = [status(u, ctx, rerun_failed) for u in units]
+        todo = [u for u, state in zip(units, states) if state == "todo"]
         routes = sum(len(s["routes"]) for u in todo for s in u.payload.get("settings", []))
         seconds = routes * cost["route"] if stage == "evaluate" else len(todo) * cost[stage]
-        out[stage] = {"units": len(units), "cached": len(units) - len(todo), "todo": len(todo), "seconds": seconds}
+        out[stage] = {"units": len(units), "cached": states.count("cached"), "todo": len(todo), "seconds": seconds}
     return out
 
 
