@@ -4,6 +4,7 @@ python -m benchmark.drive --agent {expert,lane_keeper} --town Town05 --weather C
     --routes all|0,3,7 --profile {ci,small,paper} --seed 0 --json OUT.json
 python -m benchmark.drive --agent mile --checkpoint RUN_DIR [--mode reset|recurrent|recurrent_noise]
     [--imagination-ratio R] ...   (the profile is the checkpoint's)
+python -m benchmark.drive --agent {cilrs,lbc,transfuser,roach,lav} --checkpoint RUN_DIR ...   (a baseline)
 """
 
 from __future__ import annotations
@@ -12,8 +13,10 @@ import argparse
 import json
 import sys
 
-from benchmark.evaluate.agents import MODES, MileAgent, Privileged, load_checkpoint
+from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
+from benchmark.evaluate.baseline_agents import BaselineAgent
 from benchmark.evaluate.closed_loop import drive_routes
+from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile
 from benchmark.sim.env import road_map_of
 from benchmark.sim.expert import AGENTS as PRIVILEGED
@@ -51,12 +54,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--noise", type=float, default=0.5, help="state noise of recurrent_noise")
     ap.add_argument("--bev-iou", action="store_true", help="also decode the BEV each tick and report its IoU")
     args = ap.parse_args(argv)
-    agents = list(PRIVILEGED) + ["mile"]
+    learned = ["mile", *BASELINES]
+    agents = list(PRIVILEGED) + learned
     try:
         if args.agent not in agents:
             raise TownError(unknown("agent", args.agent, agents))
-        if args.agent == "mile" and not args.checkpoint:
-            raise TownError("--agent mile needs --checkpoint RUN_DIR")
+        if args.agent in learned and not args.checkpoint:
+            raise TownError(f"--agent {args.agent} needs --checkpoint RUN_DIR (without one: {', '.join(PRIVILEGED)})")
         if args.mode not in MODES:
             raise TownError(unknown("deployment mode", args.mode, list(MODES)))
         if args.town not in available_towns():
@@ -64,7 +68,11 @@ def main(argv: list[str] | None = None) -> int:
         get_weather(args.weather)
         profile = get_profile(args.profile)
         routes = parse_routes(args.routes, len(road_map_of(args.town).town.routes))
-    except TownError as err:
+        if args.agent in learned:
+            model, profile, cfg = load_checkpoint(args.checkpoint)
+            if cfg.model.name != args.agent:
+                raise TownError(f"{args.checkpoint} holds a {cfg.model.name} model, not {args.agent}")
+    except (TownError, CheckpointError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(f"{args.agent} on {args.town} / {args.weather}, profile {profile.name}, seed {args.seed}")
@@ -74,9 +82,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['route']:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
               flush=True)
 
-    if args.agent == "mile":
-        model, profile, cfg = load_checkpoint(args.checkpoint)
-
+    if args.agent in BASELINES:
+        def make_agent():
+            return BaselineAgent(model, profile.sensors, profile.world.policy_hz)
+    elif args.agent == "mile":
         def make_agent():
             return MileAgent(model, profile.sensors, args.mode, int(cfg.train.sequence_length), args.noise,
                              args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou)

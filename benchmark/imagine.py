@@ -28,14 +28,15 @@ HORIZON = 8.0  # seconds
 
 
 @torch.no_grad()
-def imagine(model, h: torch.Tensor, s: torch.Tensor, action: torch.Tensor, steps: int, every: int,
-            generator_seed: int) -> list[np.ndarray]:
-    """BEV class maps decoded every `every` steps of an imagined future from (h, s)."""
+def imagine(model, h: torch.Tensor, s: torch.Tensor, action: torch.Tensor, route: torch.Tensor, steps: int,
+            every: int, generator_seed: int) -> list[np.ndarray]:
+    """BEV class maps decoded every `every` steps of an imagined future from (h, s); the policy
+    holds the last observed route feature `route`."""
     torch.manual_seed(generator_seed)
     frames = []
     for k in range(1, steps + 1):
         h, s, _ = model.rssm.imagine_step(h, s, action, sample=True)
-        out = model.heads(model.latent(h, s))
+        out = model.heads(model.latent(h, s), route)
         action = out["action"]
         if k % every == 0:
             frames.append(out["bev"]["segmentation"][-1][0].argmax(0).numpy().astype(np.uint8))
@@ -69,13 +70,14 @@ def main(argv: list[str] | None = None) -> int:
         for _ in range(args.warmup):
             frame = (torch.tensor(obs["image"]).permute(2, 0, 1)[None], torch.tensor(obs["route_map"])[None],
                      torch.tensor(obs["speed"])[None])
-            h, s, _, _ = model.rssm.observe_step(h, s, previous, model.embed(*frame), sample=False)
+            x, route = model.embed(*frame)
+            h, s, _, _ = model.rssm.observe_step(h, s, previous, x, sample=False)
             action = expert(world_env.world)
             previous = torch.tensor(action)[None]
             obs, *_ = env.step(action)
     hz = profile.world.policy_hz
     steps, every = int(HORIZON * hz), hz
-    futures = [imagine(model, h, s, previous, steps, every, args.seed * 10 + k) for k in range(2)]
+    futures = [imagine(model, h, s, previous, route, steps, every, args.seed * 10 + k) for k in range(2)]
     truth = []
     for k in range(1, steps + 1):
         obs, *_ = env.step(expert(world_env.world))

@@ -39,14 +39,23 @@ class Privileged:
         return self.policy(env.world)
 
 
+class CheckpointError(FileNotFoundError):
+    """A --checkpoint that names no trained run."""
+
+
 def load_checkpoint(path: str | Path) -> tuple[torch.nn.Module, object, dict]:
     """(model in eval mode, its profile, its composed config) from a run folder or checkpoint file."""
     path = Path(path)
     run = path if path.is_dir() else path.parent
+    weights = run / "checkpoint.pt" if path.is_dir() else path
+    for needed in (run / "config.yaml", weights):
+        if not needed.is_file():
+            raise CheckpointError(f"no checkpoint at {path}: {needed} is missing "
+                                  "(give a run folder of benchmark.train, or its checkpoint.pt)")
     cfg = OmegaConf.load(run / "config.yaml")
     profile = profile_from(cfg)
     model = build_model(cfg.model, profile.sensors)
-    ckpt = torch.load(run / "checkpoint.pt" if path.is_dir() else path, map_location="cpu", weights_only=False)
+    ckpt = torch.load(weights, map_location="cpu", weights_only=False)
     model.load_state_dict(ckpt["model"])
     return model.eval(), profile, cfg
 
@@ -74,6 +83,7 @@ class MileAgent:
         self.frames: deque = deque(maxlen=self.T)
         self.state = None
         self.previous = torch.zeros(1, 2)
+        self.route = None  # r_t of the last observed frame: imagining holds it (it observes nothing)
         self.tick = 0
 
     @torch.no_grad()
@@ -87,8 +97,8 @@ class MileAgent:
             # A model without memory cannot imagine: while MILE imagines, it acts on its last
             # observed frame (the paper's one-frame baseline of Figure 4).
             if not imagine or self.state is None:
-                self.state = self.model.embed(**frame)
-            out = self.model.heads(self.state, decode=self.bev_iou)
+                self.state = self.model.embed(**frame)  # (x_t, r_t)
+            out = self.model.heads(*self.state, decode=self.bev_iou)
         elif self.mode == "reset" and not imagine:
             self.frames.append((frame, self.previous))
             out = self._rerun()
@@ -107,9 +117,10 @@ class MileAgent:
         model = self.model
         h, s = model.rssm.initial(1, torch.device("cpu"))
         for frame, previous in self.frames:
-            h, s, _, _ = model.rssm.observe_step(h, s, previous, model.embed(**frame), sample=False)
+            x, self.route = model.embed(**frame)
+            h, s, _, _ = model.rssm.observe_step(h, s, previous, x, sample=False)
         self.state = (h, s)
-        return model.heads(model.latent(h, s), decode=self.bev_iou)
+        return model.heads(model.latent(h, s), self.route, decode=self.bev_iou)
 
     def _step(self, frame: dict, imagine: bool) -> dict:
         model = self.model
@@ -117,14 +128,15 @@ class MileAgent:
         if self.mode == "recurrent_noise" and self.state is not None:
             h = h + self.noise * torch.randn(h.shape, generator=self.generator)
             s = s + self.noise * torch.randn(s.shape, generator=self.generator)
-        if imagine:
+        if imagine and self.route is not None:
             h, s, _ = model.rssm.imagine_step(h, s, self.previous, sample=False)
         else:
-            h, s, _, _ = model.rssm.observe_step(h, s, self.previous, model.embed(**frame), sample=False)
+            x, self.route = model.embed(**frame)
+            h, s, _, _ = model.rssm.observe_step(h, s, self.previous, x, sample=False)
         self.state = (h, s)
         if self.mode == "reset":
             self.frames.append((frame, self.previous))
-        return model.heads(model.latent(h, s), decode=self.bev_iou)
+        return model.heads(model.latent(h, s), self.route, decode=self.bev_iou)
 
     def _score(self, out: dict, labels: np.ndarray) -> None:
         pred = out["bev"]["segmentation"][-1][0].argmax(0).numpy()

@@ -108,17 +108,17 @@ class ObservationEncoder(nn.Module):
             self.out = Flatten(cfg.widths[-1], cells, cfg.embedding - cfg.route_channels - cfg.speed_channels)
 
     def forward(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
-        """image (B, 3, H, W) uint8-scaled to [0, 1], route (B, 1, R, R), speed (B, 1) m/s ->
-        embedding (B, E) or, with a spatial latent, (B, C, H', W')."""
-        r = self.route(route)  # (B, Cr)
+        """image (B, 3, H, W) uint8-scaled to [0, 1], route (B, Cr) the route map's feature r_t
+        (`self.route` of the map), speed (B, 1) m/s -> embedding (B, E) or, with a spatial latent,
+        (B, C, H', W')."""
         m = self.speed(speed / SPEED_SCALE)  # (B, Cs)
         if not self.cfg.lift:
             x = self.out(self.image_only(image)[-1])
-            return torch.cat([x, r, m], dim=1)
+            return torch.cat([x, route, m], dim=1)
         features, depth = self.image(image)
         bev = self.splat(features, depth)  # (B, C, G, G)
         g = bev.shape[-1]
-        extra = torch.cat([r, m], dim=1)[:, :, None, None].expand(-1, -1, g, g).to(bev.dtype)
+        extra = torch.cat([route, m], dim=1)[:, :, None, None].expand(-1, -1, g, g).to(bev.dtype)
         x = torch.cat([bev, extra], dim=1)
         if self.cfg.spatial is not None:
             return self.bev(x)

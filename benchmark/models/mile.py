@@ -4,6 +4,11 @@ BEV decoder, assembled; and its training losses. Each part lives in its own modu
 Ablation switches are config fields: `encoder.lift` (no 3D), `recurrent` (single frame, no
 RSSM, T = 1), `losses.kl` = 0 (no prior/posterior matching), `losses.segmentation` = 0 (no
 segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU).
+
+`route_to_policy` (our default, docs/deviations.md): the policy reads the route feature r_t beside
+[h, s], and the route encoder learns from the action loss alone (the BEV and the posterior see
+sg(r_t)). With the released wiring (False) and our 300x smaller data set, the route never reaches
+the latent state and the car does not steer.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ class MileConfig:
     policy_width: int | None = None  # default: the latent size
     recurrent: bool = True  # False: the single-frame ablation
     squeeze: int = 1024  # spatial latents: width of the pooled vector the policy and styles see
+    route_to_policy: bool = True  # policy on [h, s, r_t]; False: on [h, s] (the released code)
 
 
 class Mile(nn.Module):
@@ -61,7 +67,8 @@ class Mile(nn.Module):
         else:
             self.squeeze = None
             style = latent
-        self.policy = Policy(style, width=cfg.policy_width)
+        self.policy = Policy(style + (cfg.encoder.route_channels if cfg.route_to_policy else 0),
+                             width=cfg.policy_width)
         heads = {"segmentation": N_CLASSES, "centre": 1, "offset": 2}
         self.bev_decoder = StyleDecoder(cfg.decoder, style, (bev_size, bev_size), heads,
                                         spatial=(latent, spatial[1]) if spatial else None)
@@ -70,15 +77,19 @@ class Mile(nn.Module):
         self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
 
     # ---------------------------------------------------------------- parts
-    def embed(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
-        """image (N, 3, H, W) uint8, route (N, R, R) uint8, speed (N, 1) -> embedding (N, E) or (N, C, h, w)."""
+    def embed(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """image (N, 3, H, W) uint8, route (N, R, R) uint8, speed (N, 1) -> the embedding x_t (N, E)
+        or (N, C, h, w), and the route feature r_t (N, Cr) that the policy reads."""
         x = (image.float() / 255.0 - self.mean) / self.std
-        return self.encoder(x, route[:, None].float() / 255.0, speed.float())
+        r = self.encoder.route(route[:, None].float() / 255.0)  # (N, Cr)
+        return self.encoder(x, r.detach() if self.cfg.route_to_policy else r, speed.float()), r
 
-    def heads(self, latent: torch.Tensor, decode: bool = True) -> dict:
-        """latent (N, L) or (N, 2C, h, w) -> action (N, 2) and, if `decode`, BEV outputs."""
+    def heads(self, latent: torch.Tensor, route: torch.Tensor, decode: bool = True) -> dict:
+        """latent (N, L) or (N, 2C, h, w), route feature (N, Cr) -> action (N, 2) and, if
+        `decode`, BEV outputs."""
         style = latent if self.squeeze is None else self.squeeze(latent)
-        out = {"action": self.policy(style)}
+        policy_in = torch.cat([style, route.to(style.dtype)], dim=-1) if self.cfg.route_to_policy else style
+        out = {"action": self.policy(policy_in)}
         if decode:
             out["bev"] = self.bev_decoder(style, None if self.squeeze is None else latent)
             if self.image_decoder is not None:
@@ -93,8 +104,8 @@ class Mile(nn.Module):
     def forward(self, batch: dict[str, torch.Tensor]) -> dict:
         """batch: image (B, T, 3, H, W), route_map (B, T, R, R), speed (B, T, 1), action (B, T, 2)."""
         B, T = batch["image"].shape[:2]
-        emb = self.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
-                         batch["speed"].flatten(0, 1))  # (B*T, E)
+        emb, route = self.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
+                                batch["speed"].flatten(0, 1))  # (B*T, E), (B*T, Cr)
         out = {}
         if self.rssm is None:
             latent = emb
@@ -104,14 +115,15 @@ class Mile(nn.Module):
             rollout = self.rssm(emb_t, actions, dropout=self.training)
             out["prior"], out["posterior"] = rollout.prior, rollout.posterior
             latent = self.latent(rollout.h, rollout.s).transpose(0, 1).flatten(0, 1)  # (B*T, L)
-        out.update(self.heads(latent, decode=self.cfg.losses.segmentation > 0 or self.cfg.losses.centre > 0))
+        out.update(self.heads(latent, route, decode=self.cfg.losses.segmentation > 0 or self.cfg.losses.centre > 0))
         return out
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         cfg = self.cfg.losses
         out = self(batch)
         target = batch["action"].flatten(0, 1).float()
-        losses = {"action": (out["action"].float() - target).abs().mean()}
+        # L1 per component, summed (throttle/brake and steering are two terms in the released code).
+        losses = {"action": (out["action"].float() - target).abs().sum(-1).mean()}
         if "bev" in out:
             bev = bev_losses(out["bev"], batch["bev"].flatten(0, 1).long(), batch["centre"].flatten(0, 1).float() / 255.0,
                              batch["offset"].flatten(0, 1).float(), cfg)

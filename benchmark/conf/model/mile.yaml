@@ -37,3 +37,4 @@ losses:
 policy_width: null
 recurrent: true
 squeeze: 1024
+route_to_policy: true  # policy on [h, s, r_t] (docs/deviations.md); false: the released [h, s]
