@@ -6,6 +6,7 @@ never passes silently."""
 from __future__ import annotations
 
 import dataclasses
+import re
 import types
 import typing
 from pathlib import Path
@@ -21,18 +22,48 @@ class ConfigError(ValueError):
 
 
 def compose(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
-    """The composed config for these hydra overrides (e.g. ["profile=ci", "model=mile"])."""
+    """The composed config for these hydra overrides (e.g. ["profile=ci", "model=mile"]). A bad
+    override is a ConfigError on one line that also says what is allowed, which hydra's first
+    line does not: the group's options, or the keys at that level."""
+    try:
+        return _hydra_compose(overrides)
+    except Exception as err:  # hydra's own errors say which override is wrong
+        raise ConfigError(f"{str(err).splitlines()[0]}{_allowed(str(err), overrides)}") from err
+
+
+def _hydra_compose(overrides: list[str] | tuple[str, ...]) -> DictConfig:
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
+    with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
+        return hydra_compose("config", overrides=list(overrides))
+
+
+def _allowed(message: str, overrides: list[str] | tuple[str, ...]) -> str:
+    """What is allowed where hydra's error `message` says an override is wrong: the options hydra
+    lists for a group (below its first line), else, for the first override of a key that does not
+    exist, the keys that do at that level of the config the group choices among `overrides`
+    compose (a profile can add keys). "+key=value" adds a key, so it is never the one at fault."""
+    options = re.search(r"^Available options in '([^']+)':\n((?:\t.*\n?)+)", message, re.M)
+    if options:
+        return f" ({options[1]} options: {', '.join(options[2].split())})"
     try:
-        with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-            return hydra_compose("config", overrides=list(overrides))
-    except Exception as err:  # hydra's own errors say which override is wrong
-        raise ConfigError(str(err).splitlines()[0]) from err
+        base = _hydra_compose([o for o in overrides if (CONF_DIR / o.split("=", 1)[0]).is_dir()])
+    except Exception:  # the group choices alone fail too: hydra's line is all there is to say
+        return ""
+    for o in overrides:
+        if o.startswith("+"):
+            continue
+        path = o.split("=", 1)[0].lstrip("~").split(".")
+        node: Any = base
+        for part in path[:-1]:
+            node = node.get(part) if isinstance(node, DictConfig) else None
+        if isinstance(node, DictConfig) and path[-1] not in node:
+            return f" ({'.'.join(path[:-1]) or 'config'} has: {', '.join(map(str, node.keys()))})"
+    return ""
 
 
 def build(cls: type, data: Any, where: str = "config") -> Any:
@@ -48,10 +79,12 @@ def build(cls: type, data: Any, where: str = "config") -> Any:
     for key in data:
         if key not in names:
             raise ConfigError(f"{where}: unknown key {key!r}; allowed: {', '.join(names)}")
-    return cls(**{k: _value(hints[k], v, f"{where}.{k}") for k, v in data.items()})
+    return cls(**{k: typed(hints[k], v, f"{where}.{k}") for k, v in data.items()})
 
 
-def _value(hint: Any, value: Any, where: str) -> Any:
+def typed(hint: Any, value: Any, where: str) -> Any:
+    """`value` checked against the type `hint` (converted where lossless: an int to a float); for
+    a lone value, such as the top-level seed, that no dataclass holds."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:
@@ -63,14 +96,14 @@ def _value(hint: Any, value: Any, where: str) -> Any:
     if origin is dict:
         if not isinstance(value, dict):
             raise ConfigError(f"{where}: expected a mapping, got {value!r}")
-        return {_value(args[0], k, where): _value(args[1], v, f"{where}.{k}") for k, v in value.items()}
+        return {typed(args[0], k, where): typed(args[1], v, f"{where}.{k}") for k, v in value.items()}
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{where}: expected a list, got {value!r}")
         inner = args[0] if len(args) == 2 and args[1] is Ellipsis else None
         if inner is None and len(args) != len(value):
             raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
-        return tuple(_value(inner or a, v, where) for a, v in zip(args if inner is None else [inner] * len(value), value))
+        return tuple(typed(inner or a, v, where) for a, v in zip(args if inner is None else [inner] * len(value), value))
     if hint is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{where}: expected a number, got {value!r}")

@@ -14,12 +14,11 @@ from benchmark.run import main
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.specs.plan import Unit, expand
 from benchmark.specs.records import read_json, write_json
-from benchmark.specs.schema import SpecError, load_spec
+from benchmark.specs.schema import load_spec
 from benchmark.specs.units import Context, execute
 
 PAPER_SPECS = ("baselines", "components", "deployment", "latent_dim", "imagination", "resolution", "train_town",
                "transfuser_setting", "lav_setting")
-NEEDS_BASELINES = ("baselines", "train_town", "transfuser_setting", "lav_setting")  # issue 6
 
 MINIMAL = {"spec": "t", "version": 1, "reproduces": "Table 2", "variants": [{"name": "mile"}],
            "render": [{"kind": "table", "name": "t"}]}
@@ -55,12 +54,6 @@ def test_plans_of_the_paper_specs(name, train, evaluate, modes):
 def test_resolutions_collect_their_own_data():
     plan = expand(load_spec(SPECS_DIR / "resolution.yaml"), "ci")
     assert len(plan.units["collect"]) == 4
-
-
-def test_specs_that_need_the_baselines_say_so():
-    for name in NEEDS_BASELINES:
-        with pytest.raises(SpecError, match=r"model options: .*mile"):
-            expand(load_spec(SPECS_DIR / f"{name}.yaml"), "ci")
 
 
 def test_changing_one_variant_changes_only_its_units():

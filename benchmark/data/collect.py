@@ -136,13 +136,23 @@ def _write_json(path: Path, data: dict) -> None:
 def done_entries(root: Path) -> dict[int, dict]:
     """Episodes already finished: complete shards and recorded rejections."""
     done = {}
-    for p in root.glob("shard-*/episode.json"):
-        entry = json.loads(p.read_text())
-        done[entry["index"]] = entry
-    for p in root.glob("rejected-*.json"):
-        entry = json.loads(p.read_text())
+    for p in [*root.glob("shard-*/episode.json"), *root.glob("rejected-*.json")]:
+        entry = _finished_entry(p)
         done[entry["index"]] = entry
     return done
+
+
+def _finished_entry(path: Path) -> dict:
+    """The record of a finished episode. Both kinds are renamed into place whole, so one that does
+    not parse was damaged later: a ShardError names it (as the data set does) rather than the
+    episode being recollected, which would have to delete a shard whose arrays may be intact."""
+    try:
+        return json.loads(path.read_text())
+    except ValueError as err:  # a JSONDecodeError, or bytes that are not UTF-8
+        from benchmark.data.dataset import ShardError  # here: the data set imports torch, workers need not
+
+        damaged = path.parent if path.name == "episode.json" else path
+        raise ShardError(f"{path} is corrupt or truncated: {err}; delete {damaged} and rerun the collection") from err
 
 
 def _work(args: tuple[DataConfig, int, str]) -> dict:

@@ -29,7 +29,7 @@ def load_shard(path: Path, fields: tuple[str, ...]) -> dict[str, np.ndarray]:
     try:
         entry = json.loads((path / "episode.json").read_text())
         arrays = {f: np.load(path / f"{f}.npy", mmap_mode="r") for f in fields}
-    except (OSError, ValueError) as err:
+    except (OSError, ValueError, EOFError) as err:  # EOFError: an empty array file
         raise ShardError(f"shard {path} is corrupt or truncated: {err}") from err
     for name, a in arrays.items():
         if len(a) != entry["frames"]:

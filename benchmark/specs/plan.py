@@ -65,7 +65,7 @@ def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfi
     try:
         cfg = compose([f"profile={profile}", *overrides, f"seed={seed}"])
     except ConfigError as err:
-        raise SpecError(f"{where}: {err}{_allowed(overrides, profile)}") from None
+        raise SpecError(f"{where}: {err}") from None  # compose says what is allowed
     try:
         model_config(cfg.model)
         build(TrainConfig, cfg.train, "train")
@@ -73,24 +73,6 @@ def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfi
     except (ConfigError, TownError) as err:
         raise SpecError(f"{where}: {err}") from None
     return cfg
-
-
-def _allowed(overrides: tuple[str, ...], profile: str) -> str:
-    """For an override of a key that does not exist: the keys that do, at that level."""
-    from benchmark.config import CONF_DIR
-
-    base = compose([f"profile={profile}"])
-    for o in overrides:
-        path = o.split("=", 1)[0].lstrip("+~").split(".")
-        group = CONF_DIR / path[0]
-        if len(path) == 1 and group.is_dir():
-            return f" ({path[0]} options: {', '.join(sorted(f.stem for f in group.glob('*.yaml')))})"
-        node = base
-        for part in path[:-1]:
-            node = node.get(part) if isinstance(node, DictConfig) else None
-        if isinstance(node, DictConfig) and path[-1] not in node:
-            return f" ({'.'.join(path[:-1]) or 'config'} has: {', '.join(map(str, node.keys()))})"
-    return ""
 
 
 def config_hash(config: dict) -> str:
