@@ -4,6 +4,7 @@ the network, so a spec's bad value fails before anything runs."""
 
 from __future__ import annotations
 
+import importlib
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -34,7 +35,20 @@ def _mile(cfg: Any, sensors: SensorConfig) -> nn.Module:
     return Mile(cfg, intrinsics(camera), extrinsics(camera), camera.shape, sensors.bev.size, sensors.route.size)
 
 
-MODELS: dict[str, Entry] = {"mile": Entry(_mile_config, _mile)}
+# The published agents of Table 1 (benchmark/models/baselines/<name>.py): each module has a
+# `<Name>Config` and a `<Name>` built from (config, sensors).
+BASELINES = {"cilrs": "Cilrs", "lbc": "Lbc", "transfuser": "Transfuser", "roach": "Roach", "lav": "Lav"}
+
+
+def _baseline(name: str) -> Entry:
+    def module():
+        return importlib.import_module(f"benchmark.models.baselines.{name}")
+
+    return Entry(lambda: getattr(module(), f"{BASELINES[name]}Config"),
+                 lambda cfg, sensors: getattr(module(), BASELINES[name])(cfg, sensors))
+
+
+MODELS: dict[str, Entry] = {"mile": Entry(_mile_config, _mile), **{name: _baseline(name) for name in BASELINES}}
 
 
 def model_config(model_cfg: DictConfig | dict) -> tuple[str, Any]:

@@ -121,7 +121,9 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     import torch
 
     from benchmark.evaluate.agents import MileAgent, Privileged, load_checkpoint
+    from benchmark.evaluate.baseline_agents import BaselineAgent
     from benchmark.evaluate.closed_loop import drive_routes
+    from benchmark.models.registry import BASELINES
     from benchmark.profiles import get_profile
 
     torch.set_num_threads(1)
@@ -139,6 +141,8 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
         T = int(cfg.train.sequence_length)
 
         def make_agent():
+            if cfg.model.name in BASELINES:  # single-frame agents: no deployment modes
+                return BaselineAgent(model, profile.sensors, profile.world.policy_hz)
             return MileAgent(model, profile.sensors, p["mode"], T, p["noise"], p["imagination_ratio"],
                              profile.world.policy_hz, p["seed"], p["bev_iou"])
     routes = []

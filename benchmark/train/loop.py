@@ -4,6 +4,12 @@ clipping, a JSONL metrics log, atomic checkpoints, resume after a kill, and open
 Runs are deterministic on CPU for a seed: batches are drawn from a generator seeded by (seed,
 epoch), so a resumed run sees exactly the batches an uninterrupted run would, and the RNG
 states travel in the checkpoint.
+
+A model trains through `losses(batch)` and validates through `forward(batch)["action"]`. Optional
+hooks, used by the baselines (benchmark/models/baselines): `window(T)`, the frames per item when
+its targets need the frames after the T it acts on (waypoints); `fields`, the shard fields it
+reads; `set_progress(p)`, the share of training done (a teacher, then its student);
+`validation(batch)`, its own open-loop scores when it outputs no action (waypoints).
 """
 
 from __future__ import annotations
@@ -23,7 +29,7 @@ from tqdm import tqdm
 
 from benchmark.config import build
 from benchmark.data.collect import collect
-from benchmark.data.dataset import SequenceDataset
+from benchmark.data.dataset import FIELDS, SequenceDataset
 from benchmark.models.losses import kl_balancing
 from benchmark.models.registry import build_model
 from benchmark.profiles import profile_from
@@ -48,7 +54,8 @@ class TrainConfig:
 
 
 class TrainingError(RuntimeError):
-    """Training cannot go on (a non-finite loss); the last good checkpoint is kept."""
+    """Training cannot go on (a non-finite loss, a checkpoint that cannot be written); the last
+    good checkpoint is kept."""
 
 
 def seed_everything(seed: int) -> None:
@@ -96,9 +103,33 @@ def split_shards(root: Path) -> tuple[list[str], list[str]]:
 
 
 def save_atomic(state: dict, path: Path) -> None:
+    """Write to a temporary file, then rename: a kill or a full disk mid-write leaves the previous
+    checkpoint whole."""
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)  # a kill mid-write leaves the previous checkpoint whole
+    try:
+        with open(tmp, "wb") as f:  # through a Python file, a failed write is an OSError with its errno
+            torch.save(state, f)
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)  # a partial file would hold the space a retry needs
+        raise TrainingError(f"cannot write checkpoint {path}: {err.strerror or err}; "
+                            "the previous checkpoint, if any, is kept whole") from err
+
+
+def trim_log(path: Path, step: int) -> None:
+    """Drop the log lines past the checkpoint being resumed from: this run logs those steps again."""
+    if not path.exists():
+        return
+    kept = []
+    for line in path.read_text().splitlines():
+        try:
+            if json.loads(line)["step"] <= step:
+                kept.append(line + "\n")
+        except ValueError:  # a line cut short by a kill
+            pass
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("".join(kept))
+    os.replace(tmp, path)
 
 
 def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> dict:
@@ -112,15 +143,16 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
     root = collect(profile.data, data_root, quiet=quiet)
     train_shards, val_shards = split_shards(root)
     T = tcfg.sequence_length if cfg.model.get("recurrent", True) else 1
-    data = SequenceDataset(root, T, stride=max(1, T // 2), shards=train_shards)
 
     seed_everything(int(cfg.seed))
     model = build_model(cfg.model, profile.sensors).to(device)
+    window, fields = data_needs(model, T)
+    data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=train_shards)
     optimizer = optimizer_for(model, tcfg)
     scheduler = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=tcfg.lr, total_steps=tcfg.steps,
                                                     pct_start=tcfg.pct_start)
     scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
-    step = 0
+    step, last = 0, {}
     ckpt_path = out / CHECKPOINT
     if ckpt_path.exists():
         ckpt = torch.load(ckpt_path, map_location=device, weights_only=False)
@@ -129,19 +161,23 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
         scheduler.load_state_dict(ckpt["scheduler"])
         torch.set_rng_state(ckpt["rng"])
         step = ckpt["step"]
+        last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
+    trim_log(out / "metrics.jsonl", step)
     log = open(out / "metrics.jsonl", "a")
     bar = tqdm(total=tcfg.steps, initial=step, desc="train", unit="it", disable=quiet)
     model.train()
-    last = {}
     start = time.perf_counter()
     while step < tcfg.steps:
         batch = collate([data[i] for i in batch_indices(len(data), tcfg.batch_size, step, int(cfg.seed))], device)
+        if hasattr(model, "set_progress"):
+            model.set_progress(step / tcfg.steps)
         with autocast(device, tcfg.precision):
             losses = model.losses(batch)
         total = losses["total"]
         if not torch.isfinite(total):
             raise TrainingError(f"non-finite loss at step {step}: " + ", ".join(
-                f"{k}={float(v):.4g}" for k, v in losses.items()) + f"; the last good checkpoint is {ckpt_path}")
+                f"{k}={float(v.detach()):.4g}" for k, v in losses.items())
+                + f"; the last good checkpoint is {ckpt_path}")
         optimizer.zero_grad(set_to_none=True)
         scaler.scale(total).backward()
         scaler.unscale_(optimizer)
@@ -164,32 +200,55 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
     bar.close()
     log.close()
     result = {"final_loss": last.get("total", math.nan), "steps": step,
-              **open_loop(model, root, val_shards, T, device, tcfg.precision)}
+              **open_loop(model, root, val_shards, window, fields, device, tcfg.precision)}
     (out / "result.json").write_text(json.dumps(result, indent=1))
     return result
 
 
+def data_needs(model: torch.nn.Module, T: int) -> tuple[int, tuple[str, ...]]:
+    """(frames per training item, shard fields) of a model: T frames of FIELDS unless it asks."""
+    return (model.window(T) if hasattr(model, "window") else T), getattr(model, "fields", FIELDS)
+
+
 @torch.no_grad()
-def open_loop(model, root: Path, shards: list[str], T: int, device: torch.device, precision: str) -> dict:
+def own_scores(model, data: SequenceDataset, device: torch.device, precision: str) -> dict:
+    """The means of a model's own `validation(batch)` scores over held-out windows."""
+    scores: dict[str, list[float]] = {}
+    for start in range(0, len(data), 8):
+        batch = collate([data[i] for i in range(start, min(start + 8, len(data)))], device)
+        with autocast(device, precision):
+            for k, v in model.validation(batch).items():
+                scores.setdefault(k, []).append(v)
+    return {f"val_{k}": float(np.mean(v)) for k, v in scores.items()}
+
+
+@torch.no_grad()
+def open_loop(model, root: Path, shards: list[str], window: int, fields: tuple[str, ...], device: torch.device,
+              precision: str) -> dict:
     """Validation action L1, steering correlation, BEV IoU (mean over the classes present) and KL
     on held-out episodes."""
     if not shards:
         return {}
-    data = SequenceDataset(root, T, stride=T, shards=shards)
+    data = SequenceDataset(root, window, stride=window, fields=fields, shards=shards)
     model.eval()
+    if hasattr(model, "validation"):
+        result = own_scores(model, data, device, precision)
+        model.train()
+        return result
     action_err, kl, inter, union, steer = [], [], torch.zeros(8), torch.zeros(8), []
     for start in range(0, len(data), 8):
         batch = collate([data[i] for i in range(start, min(start + 8, len(data)))], device)
         with autocast(device, precision):
             out = model(batch)
-        target = batch["action"].flatten(0, 1).float()
+        frames = out["action"].shape[0] // batch["action"].shape[0]  # a longer window's first frames act
+        target = batch["action"][:, :frames].flatten(0, 1).float()
         action_err.append((out["action"].float() - target).abs().mean().item())
         steer.append(torch.stack([out["action"].float()[:, 1], target[:, 1]]))
         if "prior" in out:
             kl.append(kl_balancing(out["posterior"], out["prior"], 0.5).item())
         if "bev" in out:
             pred = out["bev"]["segmentation"][-1].argmax(1).cpu()
-            target = batch["bev"].flatten(0, 1).long().cpu()
+            target = batch["bev"][:, :frames].flatten(0, 1).long().cpu()
             for c in range(8):
                 inter[c] += ((pred == c) & (target == c)).sum()
                 union[c] += ((pred == c) | (target == c)).sum()

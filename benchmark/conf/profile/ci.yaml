@@ -7,10 +7,4 @@ defaults:
   - override /eval: ci
 profile: ci
 cost: {collect: 20, train: 60, route: 5}  # seconds per unit (per route driven), for --dry-run
-model:
-  encoder: {widths: [16, 32, 64, 128], feature_channels: 16, embedding: 128, bev_widths: [16, 32, 64, 128]}
-  lift: {grid: 24, resolution: 1.6}
-  rssm: {hidden: 128, state: 64, action_embedding: 16}
-  decoder: {channels: [64, 32, 16]}
-  squeeze: 128
 train: {steps: 150, batch_size: 4, sequence_length: 4, lr: 1.0e-3, log_every: 10, checkpoint_every: 50, precision: fp32, threads: 1}  # bf16 convolutions are slower than fp32 at this size

@@ -7,9 +7,4 @@ defaults:
   - override /eval: small
 profile: small
 cost: {collect: 100, train: 1900, route: 20}  # seconds per unit (per route driven), for --dry-run
-model:
-  encoder: {widths: [16, 32, 64, 128], feature_channels: 32, embedding: 256, bev_widths: [16, 32, 64, 128]}
-  rssm: {hidden: 256, state: 128, action_embedding: 32}
-  decoder: {channels: [64, 64, 32, 16]}
-  squeeze: 256
 train: {steps: 4000, batch_size: 8, sequence_length: 4, lr: 3.0e-4, log_every: 20, checkpoint_every: 250}

@@ -1,0 +1,3 @@
+# CILRS on the ci profile: quarter width, as MILE's encoder there.
+perception: {widths: [16, 32, 64, 128], route_channels: 16, speed_channels: 16, features: 128}
+hidden: 64

@@ -1,0 +1,5 @@
+# LBC on the small profile: quarter width, as MILE's encoder there.
+teacher_widths: [16, 32, 64, 128]
+speed_channels: 32
+student: {widths: [16, 32, 64, 128], route_channels: 32, speed_channels: 32, features: 256}
+hidden: 128

@@ -1,0 +1,193 @@
+"""The baselines of Table 1 for real on the ci profile: the PID follows waypoints in the world,
+the waypoint and track targets derived from the shards match the simulator's true poses, and
+each baseline builds, trains through the one training loop and drives a route."""
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+from benchmark import ENV_ID
+from benchmark.config import compose
+from benchmark.data.collect import SteeringNoise
+from benchmark.evaluate.agents import load_checkpoint
+from benchmark.evaluate.baseline_agents import BaselineAgent
+from benchmark.evaluate.closed_loop import drive_route
+from benchmark.evaluate.pid import PidConfig, WaypointController
+from benchmark.models.baselines import targets
+from benchmark.models.registry import BASELINES, build_model
+from benchmark.profiles import get_profile
+from benchmark.sensors.frames import world_to_ego
+from benchmark.sim.expert import Expert, from_action
+from benchmark.specs.plan import expand
+from benchmark.specs.schema import load_spec
+from benchmark.train.loop import CHECKPOINT, seed_everything, train
+
+SPECS = Path(__file__).parent.parent / "ablations"
+STEPS = ["train.steps=2", "train.checkpoint_every=2", "train.log_every=1", "data.episodes=4", "data.frames=30"]
+
+
+@pytest.fixture(scope="module")
+def data_root(tmp_path_factory):
+    return tmp_path_factory.mktemp("data")
+
+
+def empty_world(town: str = "Town01", route: int = 0):
+    """The ci world without traffic: the ego and the town's lanes."""
+    profile = get_profile("ci")
+    env = gym.make(ENV_ID, town=town, route=route, seed=0, world=replace(profile.world, traffic_scale=0.0))
+    env.reset(seed=0)
+    return env
+
+
+@pytest.mark.parametrize("radius", [None, 20.0])
+def test_pid_tracks_a_straight_and_a_curved_path(radius):
+    """A path from the ego's start (a line, or a left arc of 20 m radius) fed as waypoints 0.4 s
+    apart at 5 m/s: the car stays within centimetres of it and holds the speed."""
+    env = empty_world()
+    world = env.unwrapped.world
+    ego = world.ego
+    s = np.arange(0.0, 200.0, 0.25)
+    local = np.stack([s, 0 * s], 1) if radius is None else \
+        np.stack([radius * np.sin(s / radius), radius * (1 - np.cos(s / radius))], 1)
+    c, sn = np.cos(ego.heading), np.sin(ego.heading)
+    path = ego.position + local @ np.array([[c, sn], [-sn, c]])
+    controller = WaypointController(PidConfig(), interval=0.4, dt=0.2)
+    errors, speeds = [], []
+    for _ in range(60):
+        i = int(np.argmin(np.linalg.norm(path - ego.position, axis=1)))
+        errors.append(np.linalg.norm(path[i] - ego.position))
+        speeds.append(ego.speed)
+        ahead = np.minimum(i + np.arange(1, 5) * 8, len(path) - 1)  # 2 m apart: 5 m/s x 0.4 s
+        world.step(*from_action(controller(world_to_ego(path[ahead], ego.position, ego.heading), ego.speed)))
+    settled = slice(25, None)
+    assert max(errors[settled]) < 0.2
+    assert np.abs(np.array(speeds[settled]) - 5.0).max() < 0.25
+    turned = (ego.heading - np.arctan2(sn, c) + np.pi) % (2 * np.pi) - np.pi
+    assert (abs(turned) < 0.02) if radius is None else (turned > 0.5)  # the arc turns left
+
+
+def test_pid_stops_on_waypoints_bunched_at_the_ego():
+    env = empty_world()
+    world = env.unwrapped.world
+    controller = WaypointController(PidConfig(), interval=0.4, dt=0.2)
+    ahead = np.array([[2.0, 0.0], [4.0, 0.0], [6.0, 0.0], [8.0, 0.0]])
+    for _ in range(15):
+        world.step(*from_action(controller(ahead, world.ego.speed)))
+    assert world.ego.speed > 3.0
+    for _ in range(15):
+        action = controller(np.zeros((4, 2)), world.ego.speed)
+        world.step(*from_action(action))
+    assert action[0] < 0 and world.ego.speed < 0.05
+
+
+def expert_drive(town: str, seed: int, ticks: int) -> dict:
+    """The fields a shard stores, and the true poses and car positions, of an expert drive with
+    the collection's steering perturbations (profile small: 60 m of simulated traffic)."""
+    profile = get_profile("small")
+    env = gym.make(ENV_ID, town=town, route="random", seed=seed, world=profile.world, route_length=600.0)
+    obs, _ = env.reset(seed=seed)
+    expert, noise = Expert(), SteeringNoise(0.2, 0.1, np.random.default_rng(seed))
+    out = {"route": [], "speed": [], "vehicles": [], "pose": [], "ids": [], "cars": []}
+    for _ in range(ticks):
+        world = env.unwrapped.world
+        for k in ("route", "speed", "vehicles"):
+            out[k].append(obs[k])
+        out["pose"].append([*world.ego.position, world.ego.heading])
+        order = np.argsort([np.linalg.norm(car.position - world.ego.position) for car in world.cars])[:8]
+        out["ids"].append([world.cars[i].id for i in order])  # the rows of `vehicles`, as the env sorts them
+        out["cars"].append({car.id: car.position.copy() for car in world.cars})
+        obs, *_ = env.step(np.clip(expert(world) + [0.0, noise()], -1, 1))
+    return out
+
+
+def in_pose(point: np.ndarray, pose) -> np.ndarray:
+    return world_to_ego(point, np.asarray(pose[:2]), pose[2])
+
+
+@pytest.fixture(scope="module")
+def drives():
+    return [expert_drive(town, seed, 90) for town, seed in (("Town03", 2), ("Town06", 4))]
+
+
+def test_waypoints_derived_from_the_shard_fields_match_the_true_poses(drives):
+    errors = []
+    for d in drives:
+        batch = {k: torch.tensor(np.array(d[k]))[None] for k in ("route", "speed")}
+        F = len(d["pose"]) - 10
+        derived = targets.future_poses(batch["route"], batch["speed"], F, 5, 2)[0].numpy()  # (F, 5, 3)
+        for f in range(F):
+            for k in range(5):
+                errors.append(np.linalg.norm(derived[f, k, :2] - in_pose(np.array(d["pose"][f + 2 * k + 2][:2]),
+                                                                         d["pose"][f])))
+    errors = np.array(errors).reshape(-1, 5)
+    assert errors[:, -1].mean() < 0.15 and np.percentile(errors[:, -1], 95) < 0.6  # after 2 s (about 10 m)
+    assert errors[:, 0].mean() < 0.05
+
+
+def test_other_vehicles_tracked_from_the_shard_fields_match_their_true_paths(drives):
+    errors, tracked, total = [], 0, 0
+    for d in drives:
+        batch = {k: torch.tensor(np.array(d[k]))[None] for k in ("route", "speed", "vehicles")}
+        F = len(d["pose"]) - 10
+        now, futures, valid = targets.vehicle_futures(batch, F, 5, 2)
+        for f in range(F):
+            for n, ident in enumerate(d["ids"][f]):
+                for k in range(5):
+                    later = d["cars"][f + 2 * k + 2]
+                    total += 1
+                    if not valid[f, n, k]:
+                        continue
+                    assert ident in later, "a track outlived its car"
+                    tracked += 1
+                    errors.append(np.linalg.norm(futures[f, n, k].numpy() - in_pose(later[ident], d["pose"][f])))
+    errors = np.array(errors)
+    assert tracked > 0.8 * total
+    assert errors.mean() < 0.2 and (errors > 1.0).mean() < 0.05
+
+
+def train_baseline(name: str, out, data_root, *overrides: str) -> dict:
+    cfg = compose(["profile=ci", f"model={name}", f"out={out}", *STEPS, *overrides])
+    return train(cfg, out, data_root, quiet=True)
+
+
+@pytest.mark.parametrize("name", list(BASELINES))
+def test_each_baseline_builds_trains_and_drives_a_route(name, data_root, tmp_path):
+    result = train_baseline(name, tmp_path, data_root)
+    assert result["steps"] == 2 and np.isfinite(result["final_loss"]) and (tmp_path / CHECKPOINT).exists()
+    assert any(k.startswith("val_") for k in result)
+    model, profile, cfg = load_checkpoint(tmp_path)
+    assert cfg.model.name == name
+    agent = BaselineAgent(model, profile.sensors, profile.world.policy_hz)
+    route = drive_route(lambda: agent, "Town05", "CloudyNoon", 0, 0, profile)
+    assert route["steps"] > 0 and 0 <= route["driving_score"] <= 100 and route["inference_hz"] > 0
+
+
+@pytest.mark.parametrize("name, teacher", [("lbc", "teacher"), ("roach", "coach")])
+def test_the_teacher_learns_first_then_only_the_student(name, teacher, data_root, tmp_path):
+    """With the whole run given to the teacher only its weights move; with none, only the student's."""
+    for share, learner in ((1.0, teacher), (0.0, "student")):
+        out = tmp_path / f"share{share}"
+        train_baseline(name, out, data_root, f"model.teacher_share={share}")
+        trained = torch.load(out / CHECKPOINT, weights_only=False)["model"]
+        cfg = compose(["profile=ci", f"model={name}"])
+        seed_everything(0)  # as train() does before it builds the model
+        initial = build_model(cfg.model, get_profile("ci").sensors).state_dict()
+        moved = {part: any(not torch.equal(trained[k], initial[k]) for k in trained if k.startswith(part + "."))
+                 for part in (teacher, "student")}
+        assert moved == {teacher: learner == teacher, "student": learner == "student"}
+
+
+def test_the_specs_with_baselines_expand_and_mile_keeps_its_committed_hashes():
+    """Tables 1 and 6-8 expand to every variant; the baselines' sizes left MILE's resolved configs
+    as they were, so the committed Table 2 and Figure 3 records still name the same train units."""
+    for name in ("baselines", "train_town", "transfuser_setting", "lav_setting"):
+        spec = load_spec(SPECS / f"{name}.yaml")
+        assert {u.payload["variant"] for u in expand(spec, "ci", (0,)).units["train"]} == {v.name for v in spec.learned}
+    for name in ("components", "latent_dim"):
+        committed = {json.loads(p.read_text())["hash"] for p in (SPECS.parent / "results" / name / "ci").glob("train-*.json")}
+        assert committed and {u.key for u in expand(load_spec(SPECS / f"{name}.yaml"), "ci").units["train"]} == committed
