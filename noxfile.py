@@ -86,3 +86,19 @@ def reproduce_all(session: nox.Session) -> None:
 def lint(session: nox.Session) -> None:
     env = shared_env(session)
     session.run("python", "-m", "pyflakes", "benchmark", "tests", "noxfile.py", env=env, external=True)
+
+
+@nox.session(venv_backend="none")
+def regression(session: nox.Session) -> None:
+    """ci-profile specs against the committed reference records (results/reference/ci);
+    `-- --update` rewrites the reference after an intended change and says what changed."""
+    env = shared_env(session)
+    session.run("python", "-m", "benchmark.regression", *session.posargs, env=env, external=True)
+
+
+@nox.session(venv_backend="none")
+def slurm(session: nox.Session) -> None:
+    """A ci-profile spec through `--launcher slurm` on a one-node cluster (started here when root
+    with apt, as on CI), checked against the local launcher; then scancel and resume."""
+    env = shared_env(session)
+    session.run("bash", str(ROOT / ".ci" / "slurm.sh"), *session.posargs, env=env, external=True)
