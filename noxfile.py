@@ -5,6 +5,8 @@
     nox -s lint                       pyflakes over the package and tests
     nox -s reproduce_table2 [-- ARGS] python -m benchmark.run ablations/components.yaml ARGS
                                       (one session per paper table and figure; reproduce_all runs them all)
+    nox -s regression [-- --update]   ci-profile specs against results/reference/ci
+    nox -s slurm                      a ci spec through a real SLURM cluster (.ci/slurm.sh)
     nox -s drive -- ARGS              python -m benchmark.drive ARGS
     nox -s bench -- ARGS              python -m benchmark.bench ARGS
 """

@@ -63,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
             raise TownError(f"--agent {args.agent} needs --checkpoint RUN_DIR (without one: {', '.join(PRIVILEGED)})")
         if args.mode not in MODES:
             raise TownError(unknown("deployment mode", args.mode, list(MODES)))
+        if not 0.0 <= args.imagination_ratio < 1.0:
+            raise TownError(f"--imagination-ratio {args.imagination_ratio}: expected a share in [0, 1)")
         if args.town not in available_towns():
             raise TownError(unknown("town", args.town, available_towns()))
         get_weather(args.weather)

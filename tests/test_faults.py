@@ -394,6 +394,7 @@ def test_a_spec_file_that_is_not_a_spec_exits_2(tmp_path, capsys, text, message)
     (["--seed", "one"], "argument --seed: invalid int value: 'one'"),
     (["--imagination-ratio", "half"], "argument --imagination-ratio: invalid float value: 'half'"),
     (["--agent", "mile", "--checkpoint", "no-such-run"], "no checkpoint at no-such-run"),
+    (["--imagination-ratio", "1.5"], "--imagination-ratio 1.5: expected a share in [0, 1)"),
 ])
 def test_bad_drive_arguments_exit_2_naming_what_is_allowed(tmp_path, monkeypatch, capsys, argv, message):
     """Beyond tests/test_drive_cli.py's bad town, weather, agent, routes and profile names."""
