@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # `nox -s slurm [-- --spec FILE --seeds LIST --keep]`: the runner's SLURM launcher on a real cluster.
 #   0. a cluster: the one `sinfo` answers for (a user's own: nothing is started or stopped), or,
-#      as root with apt-get, a one-node cluster from Debian's slurm-wlm and munge, started here
-#      (REFERENCE section 7) and stopped on exit;
+#      as root with apt-get, a one-node cluster of Debian's slurm-wlm and munge (REFERENCE section 7),
+#      stopped on exit, with the packages this script installed purged (their munge key and users
+#      go with them): the machine is left as it was. Then tests/test_slurm.py, whose cluster test
+#      needs one;
 #   1. a ci-profile spec through `--launcher slurm` (one job array per stage), then through
 #      `--launcher local`, each training from scratch in its own cache: the metrics must be identical;
 #   2. the same spec into a fresh cache, its training job sent SIGUSR2 (what submitit has SLURM send
-#      before a time limit; submitit requeues the job) and, once the requeued job has checkpointed, scancel'ed:
-#      the unit is recorded interrupted; a rerun resumes from the checkpoint, not from step 0, and
-#      gives the uninterrupted run's metrics.
+#      before a time limit; submitit requeues the job) and, once the requeued job has checkpointed,
+#      scancel'ed: the unit is recorded interrupted; a rerun resumes from the checkpoint, not from
+#      step 0, and gives the uninterrupted run's metrics.
 # Runs in the project's Python env (nox puts it on PATH). Work files: .cache/slurm-ci.*, removed
 # on exit unless --keep.
 set -euo pipefail
@@ -37,6 +39,7 @@ mkdir -p .cache
 WORK=$(mktemp -d "$PWD/.cache/slurm-ci.XXXXXX")  # on the repo's file system: compute nodes must see it
 CLUSTER=        # the cluster's folder when this script started one
 CREATED_KEY=    # set when this script created the munge key
+PACKAGES_BEFORE=  # the installed packages, when this script ran apt-get install
 USER_NAME=$(id -un)
 
 log() { printf '\n== [%4ds] %s\n' "$SECONDS" "$*"; }
@@ -82,17 +85,29 @@ cleanup() {
         rm -rf "$CLUSTER"
     fi
     [[ -n $CREATED_KEY ]] && rm -f /etc/munge/munge.key
+    if [[ -n $PACKAGES_BEFORE ]]; then
+        local added
+        added=$(comm -13 <(echo "$PACKAGES_BEFORE") <(installed_packages))
+        if [[ -n $added ]]; then
+            echo "purging the $(wc -w <<<"$added") packages this script installed"
+            # purge, not remove: munge's purge also deletes the key and the user its install created
+            # shellcheck disable=SC2086
+            DEBIAN_FRONTEND=noninteractive apt-get purge -y -qq $added >/dev/null
+        fi
+    fi
     if [[ -n $KEEP ]]; then echo "kept $WORK"; else rm -rf "$WORK"; fi
     exit "$rc"
 }
 trap cleanup EXIT
 
+installed_packages() { dpkg-query -W -f '${db:Status-Abbrev} ${Package}\n' | awk '$1 == "ii" {print $2}' | sort; }
 node_idle() { [[ $(sinfo -h -N -o %t 2>/dev/null) == idle ]]; }
 
 start_cluster() {
     log "0. starting a one-node SLURM cluster (slurm-wlm, munge)"
     if ! command -v slurmctld >/dev/null || ! command -v slurmd >/dev/null || ! command -v munged >/dev/null; then
         export DEBIAN_FRONTEND=noninteractive
+        PACKAGES_BEFORE=$(installed_packages)
         apt-get install -y -qq slurm-wlm munge >/dev/null ||
             { apt-get update -qq && apt-get install -y -qq slurm-wlm munge >/dev/null; }
     fi
@@ -101,7 +116,7 @@ start_cluster() {
         chown munge:munge /etc/munge/munge.key
         CREATED_KEY=1
     fi
-    CLUSTER=$(mktemp -d /tmp/mile-bench-slurm.XXXXXX)  # local: munge refuses sockets on odd file systems
+    CLUSTER=$(mktemp -d -t mile-bench-slurm.XXXXXX)  # local: munge refuses sockets on odd file systems
     chmod 755 "$CLUSTER"
     mkdir -p "$CLUSTER"/{munge,state,spool,log,run}
     chown munge:munge "$CLUSTER/munge"
@@ -159,6 +174,8 @@ else
     die "no SLURM cluster answers sinfo, and this is not root with apt-get to start one"
 fi
 sinfo
+log "0. tests/test_slurm.py against the cluster"
+nice -n 10 python -m pytest -q -p no:cacheprovider tests/test_slurm.py || die "tests/test_slurm.py failed"
 
 SPEC_NAME=$(python -c "import sys; from benchmark.specs.schema import load_spec; print(load_spec(sys.argv[1]).spec)" "$SPEC")
 bench() {  # NAME LAUNCHER [SEEDS]: the spec on ci into $WORK/NAME/{results,cache,tables}

@@ -4,6 +4,7 @@ the SLURM launcher with), the launcher's config and sbatch parameters, and, wher
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import time
@@ -82,6 +83,22 @@ def test_slurm_keys_come_from_the_environment(monkeypatch):
     params = slurm_parameters(load_launcher("slurm"), "evaluate", "tiny", max_parallel=8)
     assert params["slurm_partition"] == "gpu,cpu" and params["gpus_per_node"] == 1 and params["mem_gb"] == 5
     assert params["slurm_array_parallelism"] == 8  # capped by --max-parallel
+
+
+def test_squeue_states_a_job_that_ended_and_one_gone_from_the_queue(tmp_path, monkeypatch):
+    """The launcher's view of a stage's jobs, from a stand-in squeue: a job still queued or
+    requeued is not ended; one listed as ended, or not listed at all, is; a failing squeue
+    keeps the last answer rather than ending every job."""
+    squeue = tmp_path / "squeue"
+    squeue.write_text('#!/bin/sh\n[ -e "$0.fail" ] && exit 1\nprintf "7_0|COMPLETED\\n7_1|PENDING\\n8|PREEMPTED\\n"\n')
+    squeue.chmod(0o755)
+    monkeypatch.setenv("PATH", f"{tmp_path}:{os.environ['PATH']}")
+    queue = SlurmQueue(every=0.0)
+    assert queue.ended("7_0") == "COMPLETED"
+    assert queue.ended("7_1") is None and queue.ended("8") is None  # a preempted job may come back
+    assert queue.ended("9") == "gone from the queue"
+    (tmp_path / "squeue.fail").touch()
+    assert queue.ended("7_1") is None and queue.ended("7_0") == "COMPLETED"
 
 
 def _sinfo_works() -> bool:
