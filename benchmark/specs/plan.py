@@ -56,9 +56,7 @@ class Plan:
 def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfig:
     """The composed and checked config of one trained model: base + profile + the variant's
     overrides + seed. Every typed config is built here, so a bad value fails before any work."""
-    from benchmark.config import build
-    from benchmark.models.registry import model_config
-    from benchmark.train.loop import TrainConfig
+    from benchmark.train.loop import check_config
 
     where = f"variants.{variant.name}.overrides"
     overrides = variant.overrides_for(profile)
@@ -67,9 +65,7 @@ def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfi
     except ConfigError as err:
         raise SpecError(f"{where}: {err}") from None  # compose says what is allowed
     try:
-        model_config(cfg.model)
-        build(TrainConfig, cfg.train, "train")
-        profile_from(cfg)
+        check_config(cfg)
     except (ConfigError, TownError) as err:
         raise SpecError(f"{where}: {err}") from None
     return cfg

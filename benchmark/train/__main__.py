@@ -9,30 +9,15 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its t
 
 from pathlib import Path  # noqa: E402
 
-from omegaconf import DictConfig  # noqa: E402
-
-from benchmark.config import ConfigError, build, compose, typed  # noqa: E402
-from benchmark.models.registry import model_config  # noqa: E402
-from benchmark.profiles import profile_from  # noqa: E402
+from benchmark.config import ConfigError, compose  # noqa: E402
 from benchmark.sim.town import TownError  # noqa: E402
-from benchmark.train.loop import TrainConfig, TrainingError, train  # noqa: E402
-
-
-def checked(argv: list[str]) -> DictConfig:
-    """The composed config with every typed part built, so that a bad key or value exits 2 naming
-    it before anything is written: train() would find a bad model value or seed only after it
-    collected the data, and a bad seed as a bare ValueError."""
-    cfg = compose(argv)
-    typed(int, cfg.seed, "seed")
-    build(TrainConfig, cfg.train, "train")
-    model_config(cfg.model)
-    profile_from(cfg)
-    return cfg
+from benchmark.train.loop import TrainingError, check_config, train  # noqa: E402
 
 
 def main(argv: list[str]) -> int:
     try:
-        cfg = checked(argv)
+        cfg = compose(argv)
+        check_config(cfg)
     except (ConfigError, TownError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

@@ -27,11 +27,11 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from benchmark.config import build
+from benchmark.config import build, typed
 from benchmark.data.collect import collect
 from benchmark.data.dataset import FIELDS, SequenceDataset
 from benchmark.models.losses import kl_balancing
-from benchmark.models.registry import build_model
+from benchmark.models.registry import build_model, model_config
 from benchmark.profiles import profile_from
 
 VALIDATION_FRACTION = 0.1
@@ -56,6 +56,16 @@ class TrainConfig:
 class TrainingError(RuntimeError):
     """Training cannot go on (a non-finite loss, a checkpoint that cannot be written); the last
     good checkpoint is kept."""
+
+
+def check_config(cfg: DictConfig) -> None:
+    """Build every typed part of a composed config (seed, train, model, profile), so that a bad key
+    or value fails naming it (ConfigError, TownError) before any work: train() would meet a bad
+    model value only after collecting the data, and a bad seed as a bare ValueError."""
+    typed(int, cfg.seed, "seed")
+    build(TrainConfig, cfg.train, "train")
+    model_config(cfg.model)
+    profile_from(cfg)
 
 
 def seed_everything(seed: int) -> None:
