@@ -191,10 +191,23 @@ print("records: " + ", ".join(f"{stage} {status} {n}" for (stage, status), n in 
 EOF
 }
 
+failures() {  # NAME: each failed unit's traceback and the end of its SLURM jobs' logs, for CI's log
+    python - "$WORK/$1/results" <<'EOF' >&2
+import sys
+from benchmark.specs.compare import load_records
+for unit, r in sorted(load_records(sys.argv[1]).items()):
+    if r["status"] != "done":
+        print(f"-- {unit}: {r['status']}\n{(r.get('error') or '').rstrip()}")
+EOF
+    find "$WORK/$1/cache/submitit" -name '*_log.err' 2>/dev/null | sort | while read -r log; do
+        if grep -q . "$log"; then echo "-- tail of $log"; tail -n 40 "$log"; fi >&2
+    done
+}
+
 # ---------------------------------------------------------------- 1. slurm against local
 log "1a. $SPEC --seeds $SEEDS --profile ci --launcher slurm (fresh cache)"
 start=$SECONDS
-bench slurm slurm || die "the slurm run failed"
+bench slurm slurm || { failures slurm; die "the slurm run failed"; }
 echo "slurm run: $((SECONDS - start)) s"
 records slurm
 echo "-- the jobs (squeue; MinJobAge keeps them listed a while)"
@@ -209,7 +222,7 @@ done
 
 log "1b. the same with --launcher local (fresh cache)"
 start=$SECONDS
-bench local local || die "the local run failed"
+bench local local || { failures local; die "the local run failed"; }
 echo "local run: $((SECONDS - start)) s"
 records local
 log "1c. slurm records against local records"

@@ -24,10 +24,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from benchmark.cores import usable_cores
+
 if TYPE_CHECKING:
     from benchmark.specs.plan import Plan, Unit
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
+
 
 PROFILE = "ci"
 SPECS = ("components", "deployment")  # Table 2 (every model switch + the expert), Table 3 (deployment modes)
@@ -294,7 +297,7 @@ def parser() -> argparse.ArgumentParser:
                     help="reference folder (default results/reference/ci)")
     ap.add_argument("--keep", type=Path, default=None,
                     help="run in this (new or empty) folder and keep its records and checkpoints (default: a temporary one)")
-    ap.add_argument("--max-parallel", type=int, default=os.cpu_count() or 1, help="jobs at once (default: cores)")
+    ap.add_argument("--max-parallel", type=int, default=usable_cores(), help="jobs at once (default: the cores this process may use)")
     return ap
 
 

@@ -19,7 +19,10 @@ import sys
 import time
 from pathlib import Path
 
+from benchmark.cores import usable_cores
+
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
+
 
 
 def _seeds(text: str) -> tuple[int, ...]:
@@ -44,7 +47,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
     ap.add_argument("--force", action="store_true", help="rerun every unit, cached or not")
     ap.add_argument("--rerun-failed", action="store_true", help="rerun units whose last run failed")
-    ap.add_argument("--max-parallel", type=int, default=os.cpu_count() or 1, help="jobs at once (default: cores)")
+    ap.add_argument("--max-parallel", type=int, default=usable_cores(), help="jobs at once (default: the cores this process may use)")
     ap.add_argument("--partial", action="store_true", help="render even if some seeds or settings are missing")
     return ap
 

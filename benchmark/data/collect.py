@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from benchmark.cores import usable_cores
 from benchmark.sensors.suite import SensorConfig, make_urban_env
 from benchmark.sim.expert import Expert
 from benchmark.sim.world import WorldConfig
@@ -180,7 +181,7 @@ def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: boo
             print(f"nothing to do: all {cfg.episodes} episodes of {root} are collected")
         write_manifest(cfg, root)
         return root
-    workers = workers or os.cpu_count() or 1
+    workers = workers or usable_cores()
     start = time.perf_counter()
     frames = 0
     bar = tqdm(total=len(todo), desc="collect", unit="episode", disable=quiet)

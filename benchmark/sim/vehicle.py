@@ -24,11 +24,12 @@ class Car(Vehicle):
 
     def __init__(self, road_map: RoadMap, path: list[LaneIndex], s: float, speed: float, ident: int,
                  color: tuple[int, int, int] = (50, 90, 200)) -> None:
-        lane = road_map.lanes[path[0]]
-        super().__init__(None, lane.position(s, 0), lane.heading_at(s), speed)
+        # path and k first: `lane_index` reads them, and the base class may read it while it sets up
         self.map = road_map
         self.path = list(path)
         self.k = 0  # index of the current lane in path
+        lane = road_map.lanes[path[0]]
+        super().__init__(None, lane.position(s, 0), lane.heading_at(s), speed)
         self.s = s
         self.lateral = 0.0
         self.id = ident
