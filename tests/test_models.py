@@ -108,7 +108,7 @@ def test_tiny_training_loss_falls():
         opt.zero_grad()
         losses["total"].backward()
         opt.step()
-        first = first or float(losses["total"])
+        first = first or float(losses["total"].detach())
     assert float(losses["total"]) < 0.5 * first
 
 

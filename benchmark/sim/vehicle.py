@@ -24,12 +24,14 @@ class Car(Vehicle):
 
     def __init__(self, road_map: RoadMap, path: list[LaneIndex], s: float, speed: float, ident: int,
                  color: tuple[int, int, int] = (50, 90, 200)) -> None:
-        # path and k first: `lane_index` reads them, and the base class may read it while it sets up
+        # No path while highway-env's base __init__ runs: it has no road here, and from 1.12.2 on it
+        # looks the lane up whenever `lane_index` is set, so that must read None until then.
         self.map = road_map
-        self.path = list(path)
+        self.path: list[LaneIndex] = []
         self.k = 0  # index of the current lane in path
         lane = road_map.lanes[path[0]]
         super().__init__(None, lane.position(s, 0), lane.heading_at(s), speed)
+        self.path = list(path)
         self.s = s
         self.lateral = 0.0
         self.id = ident
@@ -39,8 +41,8 @@ class Car(Vehicle):
         self.last_lane_change = -np.inf
 
     @property
-    def lane_index(self) -> LaneIndex:
-        return self.path[self.k]
+    def lane_index(self) -> LaneIndex | None:
+        return self.path[self.k] if self.path else None
 
     @lane_index.setter
     def lane_index(self, value) -> None:  # highway-env's RoadObject assigns it once in __init__
