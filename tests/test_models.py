@@ -109,7 +109,7 @@ def test_tiny_training_loss_falls():
         losses["total"].backward()
         opt.step()
         first = first or float(losses["total"].detach())
-    assert float(losses["total"]) < 0.5 * first
+    assert float(losses["total"].detach()) < 0.5 * first
 
 
 def test_one_training_step_of_the_paper_profile():

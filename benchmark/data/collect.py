@@ -39,7 +39,7 @@ MIN_NORM_REWARD = 0.6
 class DataConfig:
     """What is collected; its hash names the data set, so changing any field makes a new one."""
 
-    version: int = 3  # bumped when the simulator's dynamics, the sensors or the collection change
+    version: int = 4  # bumped when the simulator's dynamics, the sensors or the collection change
     towns: tuple[str, ...] = TRAIN_TOWNS
     weathers: tuple[str, ...] = ("ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset")
     episodes: int = 64

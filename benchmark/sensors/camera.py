@@ -41,10 +41,13 @@ NEAR = 0.05  # m: nearest hit along a ray
 CAR_HEIGHT = 1.5
 PEDESTRIAN_SIZE = (0.5, 0.5, 1.8)
 BARRIER_HEIGHT = 1.0
-POLE_WIDTH, POLE_HEIGHT = 0.15, 2.9
-HEAD_SIZE = (0.35, 0.35, 0.9)  # depth (along its facing), width, height; on top of the pole
-LAMP_RADIUS = 0.11
-LAMP_SPACING = 0.28
+# Signal heads at twice CARLA's size (docs/deviations.md): at the small profile's resolution a
+# lamp of CARLA's 0.3 m is under a pixel beyond 10 m. The pole is low enough that the red lamp
+# stays in MILE's crop while the car waits at the stop line.
+POLE_WIDTH, POLE_HEIGHT = 0.15, 2.4
+HEAD_SIZE = (0.5, 0.7, 1.9)  # depth (along its facing), width, height; on top of the pole
+LAMP_RADIUS = 0.25
+LAMP_SPACING = 0.6
 LIGHT_SETBACK = 1.5  # m from the incoming lanes' right edge, out onto the kerb strip
 SUN_AZIMUTH = np.radians(200.0)  # world direction towards the sun, counter-clockwise from east
 
