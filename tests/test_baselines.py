@@ -191,3 +191,15 @@ def test_the_specs_with_baselines_expand_and_mile_keeps_its_committed_hashes():
     for name in ("components", "latent_dim"):
         committed = {json.loads(p.read_text())["hash"] for p in (SPECS.parent / "results" / name / "ci").glob("train-*.json")}
         assert committed and {u.key for u in expand(load_spec(SPECS / f"{name}.yaml"), "ci").units["train"]} == committed
+
+
+def test_the_teacher_and_the_student_each_get_a_whole_learning_rate_cycle(data_root, tmp_path):
+    """One OneCycle schedule per phase: the teacher's learning rate anneals before the student's
+    warms up again (in one long cycle the teacher would see only the warm-up)."""
+    cfg = compose(["profile=ci", "model=lbc", f"out={tmp_path}", *STEPS[2:], "train.steps=12",
+                   "train.checkpoint_every=12", "model.teacher_share=0.5"])
+    train(cfg, tmp_path, data_root, quiet=True)
+    lr = [json.loads(line)["lr"] for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    teacher, student = lr[:5], lr[5:11]  # the rates of updates 2-6 and 7-12 (logged after each step)
+    assert max(teacher) > 10 * teacher[-1], "the teacher's learning rate did not anneal"
+    assert max(student) > 10 * student[0] and max(student) > 10 * student[-1]

@@ -8,7 +8,8 @@ states travel in the checkpoint.
 A model trains through `losses(batch)` and validates through `forward(batch)["action"]`. Optional
 hooks, used by the baselines (benchmark/models/baselines): `window(T)`, the frames per item when
 its targets need the frames after the T it acts on (waypoints); `fields`, the shard fields it
-reads; `set_progress(p)`, the share of training done (a teacher, then its student);
+reads; `set_progress(p)`, the share of training done, and `phase_ends(steps)`, the step where each
+of its training phases ends (a teacher, then its student: each phase gets its own OneCycle schedule);
 `validation(batch)`, its own open-loop scores when it outputs no action (waypoints).
 """
 
@@ -142,6 +143,20 @@ def trim_log(path: Path, step: int) -> None:
     os.replace(tmp, path)
 
 
+def phase_of(step: int, ends: list[int]) -> int:
+    """The training phase that `step` falls in (the last once training is done)."""
+    return next((i for i, end in enumerate(ends) if step < end), len(ends) - 1)
+
+
+def one_cycle(optimizer: torch.optim.Optimizer, tcfg: TrainConfig, ends: list[int],
+              phase: int) -> torch.optim.lr_scheduler.OneCycleLR:
+    """A OneCycle schedule over one phase's steps: a teacher trained during the first phase of one
+    long cycle would see only its warm-up and never anneal."""
+    begin = ends[phase - 1] if phase else 0
+    return torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=tcfg.lr, total_steps=max(ends[phase] - begin, 1),
+                                               pct_start=tcfg.pct_start)
+
+
 def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> dict:
     """Train cfg.model on the profile's data into `out`; resumes from out/checkpoint.pt."""
     tcfg = build(TrainConfig, cfg.train, "train")
@@ -159,18 +174,19 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
     window, fields = data_needs(model, T)
     data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=train_shards)
     optimizer = optimizer_for(model, tcfg)
-    scheduler = torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=tcfg.lr, total_steps=tcfg.steps,
-                                                    pct_start=tcfg.pct_start)
+    ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
     scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
-    step, last = 0, {}
+    last = {}
     ckpt_path = out / CHECKPOINT
-    if ckpt_path.exists():
-        ckpt = torch.load(ckpt_path, map_location=device, weights_only=False)
+    ckpt = torch.load(ckpt_path, map_location=device, weights_only=False) if ckpt_path.exists() else None
+    step = ckpt["step"] if ckpt else 0
+    phase = phase_of(step, ends)
+    scheduler = one_cycle(optimizer, tcfg, ends, phase)  # it sets the learning rate: before the optimizer's state
+    if ckpt:
         model.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
         scheduler.load_state_dict(ckpt["scheduler"])
         torch.set_rng_state(ckpt["rng"])
-        step = ckpt["step"]
         last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
     trim_log(out / "metrics.jsonl", step)
     log = open(out / "metrics.jsonl", "a")
@@ -196,6 +212,9 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
         scaler.update()
         scheduler.step()
         step += 1
+        if phase_of(step, ends) != phase:
+            phase = phase_of(step, ends)
+            scheduler = one_cycle(optimizer, tcfg, ends, phase)
         last = {k: float(v.detach()) for k, v in losses.items()}
         bar.update(1)
         bar.set_postfix(loss=f"{last['total']:.3f}")

@@ -4,6 +4,7 @@ sensors' ego-centred grids, waypoint targets and scores, and the teacher -> stud
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
@@ -148,6 +149,11 @@ class TeacherStudent:
         """True while the teacher learns, False once the student does. The idle network gets no
         gradient, so AdamW leaves its weights as they are."""
         return self.progress < self.teacher_share
+
+    def phase_ends(self, steps: int) -> list[int]:
+        """The steps where the teacher's and the student's phases end (`teaching` is
+        step / steps < teacher_share, so the teacher has the first ceil(share x steps))."""
+        return [math.ceil(self.teacher_share * steps), steps]
 
 
 def spatial_softargmax(heatmaps: torch.Tensor) -> torch.Tensor:
