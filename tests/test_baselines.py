@@ -15,13 +15,13 @@ from benchmark import ENV_ID
 from benchmark.config import compose
 from benchmark.data.collect import SteeringNoise
 from benchmark.evaluate.agents import load_checkpoint
-from benchmark.evaluate.baseline_agents import BaselineAgent
+from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
 from benchmark.evaluate.closed_loop import drive_route
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.models.baselines import targets
 from benchmark.models.registry import BASELINES, build_model
 from benchmark.profiles import get_profile
-from benchmark.sensors.frames import world_to_ego
+from benchmark.sensors.frames import to_pixels, world_to_ego
 from benchmark.sim.expert import Expert, from_action
 from benchmark.specs.plan import expand
 from benchmark.specs.schema import load_spec
@@ -112,6 +112,23 @@ def in_pose(point: np.ndarray, pose) -> np.ndarray:
 @pytest.fixture(scope="module")
 def drives():
     return [expert_drive(town, seed, 90) for town, seed in (("Town03", 2), ("Town06", 4))]
+
+
+def test_creep_starts_a_stuck_car_only_onto_a_free_road():
+    """TransFuser's stuck detector: after stuck_seconds standing, `seconds` of creep throttle,
+    unless lidar points above the ground lie just ahead; a moving car never creeps."""
+    lidar = get_profile("ci").sensors.lidar
+    cfg = CreepConfig(stuck_seconds=2.0, seconds=1.0)
+    free = np.zeros((2, lidar.size, lidar.size), np.uint8)
+    blocked = free.copy()
+    col, row = np.floor(to_pixels(np.array([4.0, 0.0]), lidar.size, lidar.resolution, lidar.behind)).astype(int)
+    blocked[1, row, col] = 3  # a car 4 m ahead of the ego's centre
+    for grid, speed, creeps in ((free, 0.0, True), (blocked, 0.0, False), (free, 5.0, False)):
+        creep = Creep(cfg, lidar, policy_hz=5)
+        raised = [creep(-0.5, speed, grid) == cfg.throttle for _ in range(20)]
+        assert sum(raised) == (5 if creeps else 0)
+        if creeps:
+            assert raised.index(True) == 10  # after 2 s at 5 Hz
 
 
 def test_waypoints_derived_from_the_shard_fields_match_the_true_poses(drives):

@@ -64,6 +64,7 @@ class Fusion(nn.Module):
 class Transfuser(nn.Module):
     fields = ("image", "lidar", "speed", "route")
     inputs = ("image", "lidar", "speed", "route")  # `route`: its farthest point is the target point
+    creeps = True  # its released agent's stuck detector (benchmark/evaluate/baseline_agents.py: Creep)
 
     def __init__(self, cfg: TransfuserConfig, sensors) -> None:
         super().__init__()
