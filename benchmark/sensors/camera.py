@@ -41,8 +41,8 @@ NEAR = 0.05  # m: nearest hit along a ray
 CAR_HEIGHT = 1.5
 PEDESTRIAN_SIZE = (0.5, 0.5, 1.8)
 BARRIER_HEIGHT = 1.0
-# Signal heads at twice CARLA's size (docs/deviations.md): at the small profile's resolution a
-# lamp of CARLA's 0.3 m is under a pixel beyond 10 m. The pole is low enough that the red lamp
+# Signal heads at twice a real signal's size (docs/deviations.md): at the small profile's
+# resolution a 0.22 m lamp is about a pixel at 20 m. The pole is low enough that the red lamp
 # stays in MILE's crop while the car waits at the stop line.
 POLE_WIDTH, POLE_HEIGHT = 0.15, 2.4
 HEAD_SIZE = (0.5, 0.7, 1.9)  # depth (along its facing), width, height; on top of the pole
