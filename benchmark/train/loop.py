@@ -212,8 +212,8 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
         scaler.update()
         scheduler.step()
         step += 1
-        if phase_of(step, ends) != phase:
-            phase = phase_of(step, ends)
+        if phase_of(step, ends) != phase:  # the teacher's last step: the student's schedule starts
+            phase += 1
             scheduler = one_cycle(optimizer, tcfg, ends, phase)
         last = {k: float(v.detach()) for k, v in losses.items()}
         bar.update(1)
