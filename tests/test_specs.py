@@ -68,6 +68,31 @@ def test_changing_one_variant_changes_only_its_units():
     assert changed and all("no_kl" in name for name in changed)
 
 
+def test_a_new_data_version_retrains_every_model(monkeypatch):
+    """`DataConfig.version` is a code default, not a config key: a train unit's hash covers its
+    data set's key, so a cached checkpoint of the old data never stands in for the new."""
+    from dataclasses import replace
+
+    import benchmark.specs.plan as plan
+
+    spec = load_spec(SPECS_DIR / "components.yaml")
+    def keys() -> dict[str, str]:  # train and model-evaluation units by name
+        units = expand(spec, "ci").units
+        return {u.name: u.key for u in units["train"] + units["evaluate"] if "train" in u.payload or u.stage == "train"}
+
+    before = keys()
+    newer = plan.profile_from
+
+    def bumped(cfg):
+        profile = newer(cfg)
+        return replace(profile, data=replace(profile.data, version=profile.data.version + 1))
+
+    monkeypatch.setattr(plan, "profile_from", bumped)
+    after = keys()
+    assert any(name.startswith("train") for name in before)
+    assert all(before[name] != after[name] for name in before)
+
+
 @pytest.mark.parametrize("change,message", [
     ({"variantz": []}, "unknown key 'variantz'; allowed: spec, version"),
     ({"seeds": None}, "seeds: needs a non-empty list"),

@@ -2,8 +2,9 @@
 
 Stages: collect (one unit per distinct data config, shared by every variant that uses it) ->
 train (variant x seed) -> evaluate (model x weather x deployment mode x imagination ratio).
-A train unit's hash is that of its resolved config (minus where things are written), so every
-spec that trains the same model shares one checkpoint; an evaluation unit's hash also covers
+A train unit's hash is that of its resolved config (minus where things are written) and of its data
+set's key, so every spec that trains the same model on the same data shares one checkpoint, and a
+new data version (a dataclass default, not a config key) retrains; an evaluation unit's hash also covers
 the checkpoint's contents (REFERENCE section 6: keyed by arguments alone, a cache goes stale).
 """
 
@@ -71,9 +72,10 @@ def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfi
     return cfg
 
 
-def config_hash(config: dict) -> str:
-    """The hash of a resolved config (a plain dict) without where and how it runs."""
-    return digest({k: v for k, v in config.items() if k not in NOT_HASHED})
+def config_hash(config: dict, data_key: str) -> str:
+    """The hash of a resolved config (a plain dict) without where and how it runs, and of the
+    key of the data it trains on."""
+    return digest({"config": {k: v for k, v in config.items() if k not in NOT_HASHED}, "data": data_key})
 
 
 def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Plan:
@@ -101,7 +103,7 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
             data_key = profile_from(cfg).data.digest()
             if data_key not in collect:
                 collect[data_key] = Unit("collect", data_key, f"collect {data_key}", {"config": config})
-            key = config_hash(config)
+            key = config_hash(config, data_key)
             train.append(Unit("train", key, f"train {variant.name} seed {seed}",
                               {"config": config, "variant": variant.name, "seed": seed}, (f"collect-{data_key}",)))
             for mode in _modes(spec, cfg):
