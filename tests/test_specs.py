@@ -76,15 +76,16 @@ def test_a_new_data_version_retrains_every_model(monkeypatch):
     import benchmark.specs.plan as plan
 
     spec = load_spec(SPECS_DIR / "components.yaml")
-    def keys() -> dict[str, str]:  # train and model-evaluation units by name
+
+    def keys() -> dict[str, str]:  # train units and the evaluations of trained models (the expert's need none)
         units = expand(spec, "ci").units
-        return {u.name: u.key for u in units["train"] + units["evaluate"] if "train" in u.payload or u.stage == "train"}
+        return {u.name: u.key for u in units["train"] + units["evaluate"] if u.after}
 
     before = keys()
-    newer = plan.profile_from
+    original = plan.profile_from
 
     def bumped(cfg):
-        profile = newer(cfg)
+        profile = original(cfg)
         return replace(profile, data=replace(profile.data, version=profile.data.version + 1))
 
     monkeypatch.setattr(plan, "profile_from", bumped)
