@@ -73,6 +73,7 @@ def test_sigma_and_observation_dropout_frequency():
     ["model.losses.segmentation=0.0", "model.losses.centre=0.0", "model.losses.offset=0.0"],  # no segmentation
     ["model.rssm.spatial=[16,6,6]"],  # spatial latent state
     ["model.losses.image=1.0"],  # the optional image decoder
+    ["+model.encoder.lift_norm=true"],  # the lifted features normalised
 ])
 def test_each_ablation_builds_and_trains_one_step(overrides):
     cfg = compose(["profile=ci"] + overrides)

@@ -15,9 +15,11 @@ import pytest
 import torch
 
 from benchmark.config import compose
+from benchmark.data.dataset import SequenceDataset
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route
-from benchmark.train.loop import CHECKPOINT, TrainingError, train
+from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, sampling_pool,
+                                  train)
 
 STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=2", "data.episodes=4", "data.frames=30"]
 
@@ -56,6 +58,22 @@ def test_killed_run_resumes_to_the_same_loss(tmp_path, data_root, uninterrupted)
     assert abs(a["final_loss"] - b["final_loss"]) < 1e-5
     log = [json.loads(line) for line in (uninterrupted / "metrics.jsonl").read_text().splitlines()]
     assert log[-1]["total"] < log[0]["total"]  # it learns
+
+
+def test_speed_change_windows_are_drawn_event_repeat_times(data_root, uninterrupted):
+    root = next(data_root.glob("*/manifest.json")).parent
+    data = SequenceDataset(root, 4, stride=2)
+    events = data.speed_events(EVENT_ACCELERATION)
+    first = [i for i, (_, start) in enumerate(data.index) if start == 0]
+    assert events[first].all(), "every episode starts from rest: its first window speeds up"
+    assert not events.all(), "cruising windows are no events"
+    pool = sampling_pool(data, 3)
+    counts = np.bincount(pool, minlength=len(data))
+    assert (counts == np.where(events, 3, 1)).all()
+    assert sampling_pool(data, 1) == list(range(len(data)))  # the paper's uniform draw, batches as before
+    assert sorted(batch_indices(pool, len(pool), 0, 0)) == sorted(pool)  # an epoch is the pool, shuffled
+    with pytest.raises(TrainingError, match="event_repeat"):
+        sampling_pool(data, 0)
 
 
 def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrupted, monkeypatch):
@@ -101,3 +119,13 @@ def test_reset_equals_recurrent_while_the_buffer_holds_everything(uninterrupted)
             actions[mode].append(a)
             obs, *_ = env.step(a)
     assert np.allclose(actions["reset"], actions["recurrent"], atol=1e-5)
+
+
+def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, capsys):
+    from benchmark.sensitivity import main
+
+    assert main(["--checkpoint", str(uninterrupted), "--windows", "8"]) == 0
+    rows = {line.split()[0]: line.split()[1:] for line in capsys.readouterr().out.splitlines()[2:]}
+    assert set(rows) == {"image", "route_map", "speed", "(spread)"}
+    assert float(rows["image"][2]) > 0.01  # the encoder reads the camera: blanking it moves x_t
+    assert all(float(v) >= 0 for v in rows["image"] + rows["route_map"] + rows["speed"])

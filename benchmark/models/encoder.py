@@ -29,6 +29,7 @@ class EncoderConfig:
     bev_widths: tuple[int, ...] = (64, 128, 256, 512)
     lift: bool = True  # False: the "no 3D" ablation
     spatial: tuple[int, int, int] | None = None  # (C, H, W) latent grid instead of a vector
+    lift_norm: bool = False  # BatchNorm on the lifted features before the route and speed join them
 
 
 class ImageEncoder(nn.Module):
@@ -94,6 +95,10 @@ class ObservationEncoder(nn.Module):
         if cfg.lift:
             self.image = ImageEncoder(cfg, lift.depth_bins)
             self.splat = LiftSplat(lift, K, M, (h // 8, w // 8))
+            # Sum-pooled through a near-uniform depth distribution, the lifted features start ~100x
+            # smaller than the broadcast route channels, and a small model can learn to drive
+            # from the route alone: normalised, the camera enters the BEV ResNet at the same scale.
+            self.lift_norm = nn.BatchNorm2d(cfg.feature_channels) if cfg.lift_norm else nn.Identity()
             c_in = cfg.feature_channels + cfg.route_channels + cfg.speed_channels
             if cfg.spatial is None:
                 # Downsample the BEV 8x only (48 -> 6 cells a side), so the flattened map keeps layout.
@@ -116,7 +121,7 @@ class ObservationEncoder(nn.Module):
             x = self.out(self.image_only(image)[-1])
             return torch.cat([x, route, m], dim=1)
         features, depth = self.image(image)
-        bev = self.splat(features, depth)  # (B, C, G, G)
+        bev = self.lift_norm(self.splat(features, depth))  # (B, C, G, G)
         g = bev.shape[-1]
         extra = torch.cat([route, m], dim=1)[:, :, None, None].expand(-1, -1, g, g).to(bev.dtype)
         x = torch.cat([bev, extra], dim=1)

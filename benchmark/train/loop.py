@@ -37,6 +37,7 @@ from benchmark.profiles import profile_from
 
 VALIDATION_FRACTION = 0.1
 CHECKPOINT = "checkpoint.pt"
+EVENT_ACCELERATION = 0.5  # m/s^2 between two frames: a window where the expert brakes or starts
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,7 @@ class TrainConfig:
     log_every: int = 50
     checkpoint_every: int = 1000
     threads: int = 2
+    event_repeat: int = 1  # windows where the speed changes (speed_events) are drawn this often per epoch
 
 
 class TrainingError(RuntimeError):
@@ -83,16 +85,29 @@ def optimizer_for(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optim
                               {"params": exempt, "weight_decay": 0.0}], lr=cfg.lr, fused=True)
 
 
-def batch_indices(n: int, batch: int, step: int, seed: int) -> list[int]:
-    """The items of batch `step`: epochs are seeded permutations, so any step can be recomputed."""
-    out, position = [], step * batch
+def batch_indices(pool: list[int], batch: int, step: int, seed: int) -> list[int]:
+    """The items of batch `step`: epochs are seeded permutations of `pool` (dataset indices, some
+    repeated), so any step can be recomputed."""
+    out, position, n = [], step * batch, len(pool)
     while len(out) < batch:
         epoch, offset = divmod(position, n)
         order = torch.randperm(n, generator=torch.Generator().manual_seed(seed * 100_003 + epoch))
         take = order[offset:offset + batch - len(out)].tolist()
-        out += take
+        out += [pool[i] for i in take]
         position += len(take)
     return out
+
+
+def sampling_pool(data: SequenceDataset, event_repeat: int) -> list[int]:
+    """Each window once, and those where the speed changes `event_repeat` times: braking and
+    starting are a few percent of the frames, and a small budget of iterations sees each too
+    rarely for the L1 action loss, whose optimum is the median, to leave cruising for them."""
+    if event_repeat < 1:
+        raise TrainingError(f"train.event_repeat must be at least 1, got {event_repeat}")
+    if event_repeat == 1:
+        return list(range(len(data)))
+    events = data.speed_events(EVENT_ACCELERATION)
+    return [i for i in range(len(data)) for _ in range(event_repeat if events[i] else 1)]
 
 
 def collate(items: list[dict[str, torch.Tensor]], device: torch.device) -> dict[str, torch.Tensor]:
@@ -173,6 +188,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
     model = build_model(cfg.model, profile.sensors).to(device)
     window, fields = data_needs(model, T)
     data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=train_shards)
+    pool = sampling_pool(data, tcfg.event_repeat)
     optimizer = optimizer_for(model, tcfg)
     ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
     scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
@@ -194,7 +210,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
     model.train()
     start = time.perf_counter()
     while step < tcfg.steps:
-        batch = collate([data[i] for i in batch_indices(len(data), tcfg.batch_size, step, int(cfg.seed))], device)
+        batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, step, int(cfg.seed))], device)
         if hasattr(model, "set_progress"):
             model.set_progress(step / tcfg.steps)
         with autocast(device, tcfg.precision):

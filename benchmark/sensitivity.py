@@ -1,0 +1,80 @@
+"""python -m benchmark.sensitivity --checkpoint RUN [--windows N]: what a trained MILE's actions
+and embedding depend on.
+
+A world model that drives from the route map alone scores like a lane keeper, and its validation
+L1 does not show it. Here each input (camera image, route map, speed) is blanked in turn on the
+run's held-out windows, and the mean change of the acceleration and steering outputs is printed
+beside their spread over the windows, with the change of the embedding x_t relative to its spread.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
+
+import torch  # noqa: E402
+
+from benchmark.data.collect import collect  # noqa: E402
+from benchmark.data.dataset import FIELDS, SequenceDataset  # noqa: E402
+from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
+from benchmark.train.loop import collate, split_shards  # noqa: E402
+
+INPUTS = ("image", "route_map", "speed")
+
+
+def embedding(model, batch: dict[str, torch.Tensor]) -> torch.Tensor:
+    return model.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
+                       batch["speed"].flatten(0, 1))[0].float().flatten(1)
+
+
+def sensitivity(model, batch: dict[str, torch.Tensor]) -> dict[str, dict[str, float]]:
+    """{"spread": std of each action output over the frames, INPUT: mean |change| of each action
+    output and of the embedding (over its per-dimension std) when INPUT is all zeros}."""
+    with torch.no_grad():
+        action, x = model(batch)["action"].float(), embedding(model, batch)
+        scale = x.std(0).mean().clamp_min(1e-12)
+        out = {"spread": {"acceleration": float(action[:, 0].std()), "steering": float(action[:, 1].std())}}
+        for name in INPUTS:
+            blank = {**batch, name: torch.zeros_like(batch[name])}
+            change = (model(blank)["action"].float() - action).abs().mean(0)
+            out[name] = {"acceleration": float(change[0]), "steering": float(change[1]),
+                         "embedding": float((embedding(model, blank) - x).abs().mean() / scale)}
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmark.sensitivity", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--checkpoint", required=True, help="a run folder of benchmark.train (MILE)")
+    ap.add_argument("--windows", type=int, default=128, help="held-out windows to probe")
+    args = ap.parse_args(argv)
+    torch.set_num_threads(2)
+    try:
+        model, profile, cfg = load_checkpoint(args.checkpoint)
+    except CheckpointError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if not hasattr(model, "embed"):
+        print(f"error: {args.checkpoint} is a {cfg.model.name} run; the probe reads MILE's embedding", file=sys.stderr)
+        return 2
+    root = collect(profile.data, Path(cfg.data_root), quiet=True)
+    _, val = split_shards(root)
+    T = int(cfg.train.sequence_length) if cfg.model.get("recurrent", True) else 1
+    data = SequenceDataset(root, T, stride=T, fields=FIELDS, shards=val or None)
+    step = max(1, len(data) // args.windows)
+    batch = collate([data[i] for i in range(0, len(data), step)][: args.windows], torch.device("cpu"))
+    result = sensitivity(model, batch)
+    spread = result.pop("spread")
+    print(f"{args.checkpoint}: {batch['image'].shape[0]} held-out windows of {T} frames")
+    print(f"  {'input blanked':14s} {'d acceleration':>15s} {'d steering':>11s} {'d embedding':>12s}")
+    for name, row in result.items():
+        print(f"  {name:14s} {row['acceleration']:15.4f} {row['steering']:11.4f} {row['embedding']:12.3f}")
+    print(f"  {'(spread)':14s} {spread['acceleration']:15.4f} {spread['steering']:11.4f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
