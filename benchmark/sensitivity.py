@@ -4,12 +4,15 @@ and embedding depend on.
 A world model that drives from the route map alone scores like a lane keeper, and its validation
 L1 does not show it. Here each input (camera image, route map, speed) is blanked in turn on the
 run's held-out windows, and the mean change of the acceleration and steering outputs is printed
-beside their spread over the windows, with the change of the embedding x_t relative to its spread.
+beside their spread over the windows, with the change of the embedding x_t relative to its spread;
+and, for a lifting encoder, the scale of the lifted camera features against the route channels
+they are concatenated with, and the entropy of the depth distribution.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import sys
 from pathlib import Path
@@ -46,6 +49,22 @@ def sensitivity(model, batch: dict[str, torch.Tensor]) -> dict[str, dict[str, fl
     return out
 
 
+def lift_statistics(model, batch: dict[str, torch.Tensor]) -> dict[str, float] | None:
+    """Mean |lifted feature| over the BEV grid, mean |route feature|, and the depth distribution's
+    mean entropy (nats; uniform is log D): None for the no-3D encoder."""
+    enc = model.encoder
+    if not enc.cfg.lift:
+        return None
+    with torch.no_grad():
+        image = batch["image"].flatten(0, 1)
+        features, depth = enc.image(model.normalise(image))
+        lifted = enc.lift_norm(enc.splat(features, depth))
+        route = enc.route(batch["route_map"].flatten(0, 1)[:, None].float() / 255.0)
+        entropy = -(depth.float() * depth.float().clamp_min(1e-12).log()).sum(1).mean()
+    return {"lifted": float(lifted.abs().mean()), "route": float(route.abs().mean()), "depth_entropy": float(entropy),
+            "uniform": math.log(depth.shape[1])}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.sensitivity", description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", required=True, help="a run folder of benchmark.train (MILE)")
@@ -73,6 +92,10 @@ def main(argv: list[str] | None = None) -> int:
     for name, row in result.items():
         print(f"  {name:14s} {row['acceleration']:15.4f} {row['steering']:11.4f} {row['embedding']:12.3f}")
     print(f"  {'(spread)':14s} {spread['acceleration']:15.4f} {spread['steering']:11.4f}")
+    lift = lift_statistics(model, batch)
+    if lift:
+        print(f"lifted features mean |.| {lift['lifted']:.4f}, route channels {lift['route']:.4f}; depth entropy "
+              f"{lift['depth_entropy']:.2f} nats (uniform {lift['uniform']:.2f})")
     return 0
 
 

@@ -125,7 +125,9 @@ def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, caps
     from benchmark.sensitivity import main
 
     assert main(["--checkpoint", str(uninterrupted), "--windows", "8"]) == 0
-    rows = {line.split()[0]: line.split()[1:] for line in capsys.readouterr().out.splitlines()[2:]}
+    lines = capsys.readouterr().out.splitlines()
+    rows = {line.split()[0]: line.split()[1:] for line in lines[2:6]}
+    assert lines[6].startswith("lifted features mean")
     assert set(rows) == {"image", "route_map", "speed", "(spread)"}
     assert float(rows["image"][2]) > 0.01  # the encoder reads the camera: blanking it moves x_t
     assert all(float(v) >= 0 for v in rows["image"] + rows["route_map"] + rows["speed"])

@@ -95,9 +95,10 @@ class ObservationEncoder(nn.Module):
         if cfg.lift:
             self.image = ImageEncoder(cfg, lift.depth_bins)
             self.splat = LiftSplat(lift, K, M, (h // 8, w // 8))
-            # Sum-pooled through a near-uniform depth distribution, the lifted features start ~100x
-            # smaller than the broadcast route channels, and a small model can learn to drive
-            # from the route alone: normalised, the camera enters the BEV ResNet at the same scale.
+            # Sum-pooled through a near-uniform depth distribution, the lifted features are
+            # heavy-tailed (near cells sum many pixels) and in trained small models end up 40-150x
+            # smaller on average than the broadcast route channels: normalised, the camera enters
+            # the BEV ResNet at the route's scale.
             self.lift_norm = nn.BatchNorm2d(cfg.feature_channels) if cfg.lift_norm else nn.Identity()
             c_in = cfg.feature_channels + cfg.route_channels + cfg.speed_channels
             if cfg.spatial is None:

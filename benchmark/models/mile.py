@@ -77,10 +77,14 @@ class Mile(nn.Module):
         self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
 
     # ---------------------------------------------------------------- parts
+    def normalise(self, image: torch.Tensor) -> torch.Tensor:
+        """uint8 image -> the ImageNet-normalised float input of the image encoder."""
+        return (image.float() / 255.0 - self.mean) / self.std
+
     def embed(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """image (N, 3, H, W) uint8, route (N, R, R) uint8, speed (N, 1) -> the embedding x_t (N, E)
         or (N, C, h, w), and the route feature r_t (N, Cr) that the policy reads."""
-        x = (image.float() / 255.0 - self.mean) / self.std
+        x = self.normalise(image)
         r = self.encoder.route(route[:, None].float() / 255.0)  # (N, Cr)
         return self.encoder(x, r.detach() if self.cfg.route_to_policy else r, speed.float()), r
 
