@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 import torch
 
-from benchmark.config import compose
+from benchmark.config import ConfigError, compose
 from benchmark.data.dataset import SequenceDataset
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route
-from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, sampling_pool,
-                                  train)
+from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config,
+                                  sampling_pool, train)
 
 STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=2", "data.episodes=4", "data.frames=30"]
 
@@ -72,8 +72,8 @@ def test_speed_change_windows_are_drawn_event_repeat_times(data_root, uninterrup
     assert (counts == np.where(events, 3, 1)).all()
     assert sampling_pool(data, 1) == list(range(len(data)))  # the paper's uniform draw, batches as before
     assert sorted(batch_indices(pool, len(pool), 0, 0)) == sorted(pool)  # an epoch is the pool, shuffled
-    with pytest.raises(TrainingError, match="event_repeat"):
-        sampling_pool(data, 0)
+    with pytest.raises(ConfigError, match="event_repeat"):
+        check_config(compose(["profile=ci", "+train.event_repeat=0"]))  # before any data is collected
 
 
 def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrupted, monkeypatch):

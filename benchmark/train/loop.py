@@ -28,7 +28,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from benchmark.config import build, typed
+from benchmark.config import ConfigError, build, typed
 from benchmark.data.collect import collect
 from benchmark.data.dataset import FIELDS, SequenceDataset
 from benchmark.models.losses import kl_balancing
@@ -54,6 +54,10 @@ class TrainConfig:
     checkpoint_every: int = 1000
     threads: int = 2
     event_repeat: int = 1  # windows where the speed changes (speed_events) are drawn this often per epoch
+
+    def __post_init__(self) -> None:
+        if self.event_repeat < 1:
+            raise ConfigError(f"train.event_repeat must be at least 1 (1: every window once), got {self.event_repeat}")
 
 
 class TrainingError(RuntimeError):
@@ -102,8 +106,6 @@ def sampling_pool(data: SequenceDataset, event_repeat: int) -> list[int]:
     """Each window once, and those where the speed changes `event_repeat` times: braking and
     starting are a few percent of the frames, and a small budget of iterations sees each too
     rarely for the L1 action loss, whose optimum is the median, to leave cruising for them."""
-    if event_repeat < 1:
-        raise TrainingError(f"train.event_repeat must be at least 1, got {event_repeat}")
     if event_repeat == 1:
         return list(range(len(data)))
     events = data.speed_events(EVENT_ACCELERATION)
