@@ -96,7 +96,7 @@ class ObservationEncoder(nn.Module):
             self.image = ImageEncoder(cfg, lift.depth_bins)
             self.splat = LiftSplat(lift, K, M, (h // 8, w // 8))
             # Sum-pooled through a near-uniform depth distribution, the lifted features are
-            # heavy-tailed (near cells sum many pixels) and in trained small models end up 40-150x
+            # heavy-tailed (near cells sum many pixels) and in trained small models end up 35-150x
             # smaller on average than the broadcast route channels: normalised, the camera enters
             # the BEV ResNet at the route's scale.
             self.lift_norm = nn.BatchNorm2d(cfg.feature_channels) if cfg.lift_norm else nn.Identity()
