@@ -24,7 +24,7 @@ import torch  # noqa: E402
 from benchmark.data.collect import collect  # noqa: E402
 from benchmark.data.dataset import FIELDS, SequenceDataset  # noqa: E402
 from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
-from benchmark.train.loop import collate, split_shards  # noqa: E402
+from benchmark.train.loop import collate, sequence_length, split_shards  # noqa: E402
 
 INPUTS = ("image", "route_map", "speed")
 
@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     root = collect(profile.data, Path(cfg.data_root), quiet=True)
     _, val = split_shards(root)
-    T = int(cfg.train.sequence_length) if cfg.model.get("recurrent", True) else 1
+    T = sequence_length(cfg)
     data = SequenceDataset(root, T, stride=T, fields=FIELDS, shards=val or None)
     step = max(1, len(data) // args.windows)
     batch = collate([data[i] for i in range(0, len(data), step)][: args.windows], torch.device("cpu"))

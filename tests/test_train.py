@@ -18,6 +18,7 @@ from benchmark.config import ConfigError, compose
 from benchmark.data.dataset import SequenceDataset
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route
+from benchmark.profiles import profile_from
 from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config,
                                   sampling_pool, train)
 
@@ -63,14 +64,15 @@ def test_killed_run_resumes_to_the_same_loss(tmp_path, data_root, uninterrupted)
 def test_speed_change_windows_are_drawn_event_repeat_times(data_root, uninterrupted):
     root = next(data_root.glob("*/manifest.json")).parent
     data = SequenceDataset(root, 4, stride=2)
-    events = data.speed_events(EVENT_ACCELERATION)
+    hz = profile_from(compose(["profile=ci"])).world.policy_hz
+    events = data.speed_events(EVENT_ACCELERATION, hz)
     first = [i for i, (_, start) in enumerate(data.index) if start == 0]
     assert events[first].all(), "every episode starts from rest: its first window speeds up"
     assert not events.all(), "cruising windows are no events"
-    pool = sampling_pool(data, 3)
+    pool = sampling_pool(data, 3, hz)
     counts = np.bincount(pool, minlength=len(data))
     assert (counts == np.where(events, 3, 1)).all()
-    assert sampling_pool(data, 1) == list(range(len(data)))  # the paper's uniform draw, batches as before
+    assert sampling_pool(data, 1, hz) == list(range(len(data)))  # the paper's uniform draw, batches as before
     assert sorted(batch_indices(pool, len(pool), 0, 0)) == sorted(pool)  # an epoch is the pool, shuffled
     with pytest.raises(ConfigError, match="event_repeat"):
         check_config(compose(["profile=ci", "+train.event_repeat=0"]))  # before any data is collected

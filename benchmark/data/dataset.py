@@ -55,9 +55,9 @@ class SequenceDataset(Dataset):
     def __len__(self) -> int:
         return len(self.index)
 
-    def speed_events(self, threshold: float, hz: float = 5.0) -> np.ndarray:
+    def speed_events(self, threshold: float, hz: float) -> np.ndarray:
         """(len,) bool: the windows where the ego's speed changes faster than `threshold` m/s^2
-        between two frames: it brakes for a light or a car, or starts again."""
+        between two frames `1 / hz` s apart: it brakes for a light or a car, or starts again."""
         out = np.zeros(len(self.index), bool)
         for i, (k, start) in enumerate(self.index):
             speed = np.asarray(self.shards[k]["speed"][start:start + self.T, 0], dtype=np.float64)

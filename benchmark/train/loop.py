@@ -102,13 +102,18 @@ def batch_indices(pool: list[int], batch: int, step: int, seed: int) -> list[int
     return out
 
 
-def sampling_pool(data: SequenceDataset, event_repeat: int) -> list[int]:
+def sequence_length(cfg: DictConfig) -> int:
+    """Frames per window the model acts on: train.sequence_length, 1 for the single-frame model."""
+    return int(cfg.train.sequence_length) if cfg.model.get("recurrent", True) else 1
+
+
+def sampling_pool(data: SequenceDataset, event_repeat: int, hz: float) -> list[int]:
     """Each window once, and those where the speed changes `event_repeat` times: braking and
     starting are a few percent of the frames, and a small budget of iterations sees each too
     rarely for the L1 action loss, whose optimum is the median, to leave cruising for them."""
     if event_repeat == 1:
         return list(range(len(data)))
-    events = data.speed_events(EVENT_ACCELERATION)
+    events = data.speed_events(EVENT_ACCELERATION, hz)
     return [i for i in range(len(data)) for _ in range(event_repeat if events[i] else 1)]
 
 
@@ -184,13 +189,13 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
     (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
     root = collect(profile.data, data_root, quiet=quiet)
     train_shards, val_shards = split_shards(root)
-    T = tcfg.sequence_length if cfg.model.get("recurrent", True) else 1
+    T = sequence_length(cfg)
 
     seed_everything(int(cfg.seed))
     model = build_model(cfg.model, profile.sensors).to(device)
     window, fields = data_needs(model, T)
     data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=train_shards)
-    pool = sampling_pool(data, tcfg.event_repeat)
+    pool = sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz)
     optimizer = optimizer_for(model, tcfg)
     ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
     scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
