@@ -14,7 +14,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from benchmark.models.blocks import ResNet
-from benchmark.models.lift_splat import LiftConfig, LiftSplat
+from benchmark.models.lift_splat import LiftConfig, LiftSplat, ground_depth_logits
 
 SPEED_SCALE = 5.0  # m/s: speeds are divided by this before embedding, as the released code
 
@@ -35,7 +35,7 @@ class EncoderConfig:
 class ImageEncoder(nn.Module):
     """ResNet features at strides 8, 16, 32 fused at stride 8; heads for features and depth."""
 
-    def __init__(self, cfg: EncoderConfig, depth_bins: int) -> None:
+    def __init__(self, cfg: EncoderConfig, depth_bins: int, depth_prior: np.ndarray | None = None) -> None:
         super().__init__()
         self.backbone = ResNet(3, cfg.widths)
         fuse = cfg.widths[2]
@@ -45,6 +45,9 @@ class ImageEncoder(nn.Module):
                                   nn.BatchNorm2d(fuse), nn.ReLU(inplace=True),
                                   nn.Conv2d(fuse, cfg.feature_channels + depth_bins, 1))
         self.feature_channels = cfg.feature_channels
+        # A learned (D, rows, 1) bias on the depth logits, from `ground_depth_logits`.
+        self.depth_prior = None if depth_prior is None else nn.Parameter(
+            torch.as_tensor(depth_prior, dtype=torch.float32)[..., None])
 
     def forward(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """image (B, 3, H, W) in [0, 1] -> features (B, C, H/8, W/8), depth probs (B, D, H/8, W/8)."""
@@ -54,6 +57,8 @@ class ImageEncoder(nn.Module):
             x = x + F.interpolate(lat(f), size=x.shape[-2:], mode="bilinear", align_corners=False)
         out = self.head(x)
         features, depth = out.split([self.feature_channels, out.shape[1] - self.feature_channels], dim=1)
+        if self.depth_prior is not None:
+            depth = depth + self.depth_prior.to(depth.dtype)
         return features, depth.softmax(dim=1)
 
 
@@ -93,7 +98,8 @@ class ObservationEncoder(nn.Module):
                                    nn.Linear(cfg.speed_channels, cfg.speed_channels))
         h, w = image_shape
         if cfg.lift:
-            self.image = ImageEncoder(cfg, lift.depth_bins)
+            prior = ground_depth_logits(lift, K, M, h // 8, 8) if lift.ground_prior else None
+            self.image = ImageEncoder(cfg, lift.depth_bins, prior)
             self.splat = LiftSplat(lift, K, M, (h // 8, w // 8))
             # Sum-pooled through a near-uniform depth distribution, the lifted features are
             # heavy-tailed (near cells sum many pixels) and in trained small models end up 35-150x
