@@ -19,6 +19,7 @@ from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
 from benchmark.evaluate.closed_loop import drive_route
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.models.baselines import targets
+from benchmark.models.baselines.roach import Heads, mean_action
 from benchmark.models.registry import BASELINES, build_model
 from benchmark.profiles import get_profile
 from benchmark.sensors.frames import to_pixels, world_to_ego
@@ -197,6 +198,17 @@ def test_the_teacher_learns_first_then_only_the_student(name, teacher, data_root
         moved = {part: any(not torch.equal(trained[k], initial[k]) for k in trained if k.startswith(part + "."))
                  for part in (teacher, "student")}
         assert moved == {teacher: learner == teacher, "student": learner == "student"}
+
+
+def test_roach_beta_heads_stay_unimodal_and_bounded():
+    """However large the latent, alpha and beta stay in (1, max_concentration): the coach's
+    likelihood cannot sharpen without bound and has to move the mean."""
+    heads = Heads(8, 50.0)
+    j = torch.randn(64, 8) * torch.logspace(-2, 4, 64)[:, None]
+    concentration, value = heads(j)
+    assert concentration.shape == (64, 2, 2) and value.shape == (64,)
+    assert concentration.min() >= 1.0 and concentration.max() <= 50.0
+    assert concentration.max() > 40.0 and mean_action(concentration).abs().max() < 1.0
 
 
 def test_the_specs_with_baselines_expand_and_mile_keeps_its_committed_hashes():

@@ -12,7 +12,10 @@ from dataclasses import replace
 import pytest
 
 from benchmark.data.collect import collect
-from benchmark.data.dataset import SequenceDataset, ShardError, load_shard
+import numpy as np
+import torch
+
+from benchmark.data.dataset import PREVIOUS_ACTION, SequenceDataset, ShardError, load_shard
 from benchmark.profiles import get_profile
 
 TINY = replace(get_profile("ci").data, episodes=4, frames=25)
@@ -42,6 +45,19 @@ def test_kill_and_resume(tmp_path, capsys):
     data = SequenceDataset(root, sequence_length=4)
     item = data[len(data) - 1]
     assert item["image"].shape == (4, 3, 40, 104) and item["action"].shape == (4, 2)
+
+
+def test_previous_action_is_the_action_one_frame_before(tmp_path):
+    """Roach's coach reads the last control: the derived field is `action` shifted by one frame
+    inside an episode, zeros at its first frame."""
+    root = collect(replace(TINY, episodes=1), tmp_path, workers=1, quiet=True)
+    data = SequenceDataset(root, sequence_length=4, stride=1, fields=("speed", PREVIOUS_ACTION))
+    shard = next(root.glob("shard-*"))
+    action = torch.from_numpy(np.load(shard / "action.npy"))
+    assert set(data[0]) == {"speed", "action", PREVIOUS_ACTION}
+    assert torch.equal(data[0][PREVIOUS_ACTION][0], torch.zeros(2)) and torch.equal(data[0][PREVIOUS_ACTION][1:], action[:3])
+    assert torch.equal(data[5][PREVIOUS_ACTION], action[4:8]) and torch.equal(data[5]["action"], action[5:9])
+    assert action.abs().sum() > 0
 
 
 def test_truncated_shard_is_named(tmp_path):

@@ -15,6 +15,7 @@ import torch
 from torch.utils.data import Dataset
 
 FIELDS = ("image", "route_map", "speed", "action", "bev", "centre", "offset", "lidar")
+PREVIOUS_ACTION = "previous_action"  # derived: each frame's previous action (zeros at an episode's start)
 
 
 class ShardError(RuntimeError):
@@ -44,7 +45,9 @@ class SequenceDataset(Dataset):
                  fields: tuple[str, ...] = FIELDS, shards: list[str] | None = None) -> None:
         root = Path(root)
         manifest = json.loads((root / "manifest.json").read_text())
-        self.shards = [load_shard(root / name, fields) for name in (shards or manifest["shards"])]
+        self.previous = PREVIOUS_ACTION in fields
+        stored = tuple(dict.fromkeys(f for f in (*fields, "action") if f != PREVIOUS_ACTION)) if self.previous else fields
+        self.shards = [load_shard(root / name, stored) for name in (shards or manifest["shards"])]
         self.T = sequence_length
         stride = stride or sequence_length
         self.index = [(k, start) for k, shard in enumerate(self.shards)
@@ -72,6 +75,12 @@ class SequenceDataset(Dataset):
             if name == "image":
                 window = window.permute(0, 3, 1, 2)  # (T, H, W, 3) -> (T, 3, H, W)
             out[name] = window
+        if self.previous:
+            action = self.shards[k]["action"]
+            before = np.array(action[max(start - 1, 0):start + self.T - 1])
+            if start == 0:
+                before = np.concatenate([np.zeros_like(action[:1]), before])
+            out[PREVIOUS_ACTION] = torch.from_numpy(before)
         return out
 
 

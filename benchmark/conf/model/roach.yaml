@@ -11,7 +11,8 @@ student:
   features: 512
 gamma: 0.99
 value_steps: 8
-teacher_share: 0.25
+max_concentration: 50.0  # Beta heads bounded: alpha, beta in (1, 50)
+teacher_share: 0.5
 feature_loss: 0.05
 value_loss: 0.001
 speed_loss: 0.05

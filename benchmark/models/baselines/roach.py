@@ -1,5 +1,6 @@
 """Roach (Zhang et al., 2021): an imitation agent supervised by a privileged coach. The coach sees
-the BEV (with the route) and the speed and outputs a Beta distribution per action and a value;
+the BEV (with the route), the speed and the previous action (Roach's measurement vector: the
+last control and the velocity) and outputs a Beta distribution per action and a value;
 the camera agent (CILRS-like, ResNet-34) learns from the coach's action distribution (KL), its
 latent features (feature matching) and its value, beside CILRS's speed prediction.
 
@@ -20,6 +21,7 @@ import torch.nn.functional as F
 from torch import nn
 from torch.distributions import Beta, kl_divergence
 
+from benchmark.data.dataset import PREVIOUS_ACTION
 from benchmark.models.baselines.common import CameraEncoder, PerceptionConfig, PrivilegedInput, TeacherStudent, frames_of
 from benchmark.models.baselines.targets import roach_reward
 from benchmark.models.encoder import SPEED_SCALE
@@ -34,22 +36,29 @@ class RoachConfig:
     student: PerceptionConfig = field(default_factory=PerceptionConfig)  # the IL agent's ResNet-34
     gamma: float = 0.99  # Roach's discount
     value_steps: int = 8  # n of the coach's n-step value targets: frames after the acting ones
-    teacher_share: float = 0.25  # of the training steps, for the coach
+    max_concentration: float = 50.0  # of the Beta heads (Heads)
+    teacher_share: float = 0.5  # of the training steps, for the coach
     feature_loss: float = 0.05
     value_loss: float = 0.001
     speed_loss: float = 0.05
 
 
 class Heads(nn.Module):
-    """Latent j -> Beta concentrations (N, 2, 2) of [acceleration, steering] and the value (N,)."""
+    """Latent j -> Beta concentrations (N, 2, 2) of [acceleration, steering] and the value (N,).
 
-    def __init__(self, features: int) -> None:
+    alpha, beta lie in (1, max_concentration): unimodal, and bounded. Roach's PPO keeps them low
+    with its entropy bonus; fitted to a deterministic expert's likelihood they grow without bound
+    (to ~2,000), and the coach's steering stays constant (docs/deviations.md)."""
+
+    def __init__(self, features: int, max_concentration: float) -> None:
         super().__init__()
+        self.max_concentration = max_concentration
         self.policy = nn.Sequential(nn.Linear(features, features), nn.ReLU(inplace=True), nn.Linear(features, 4))
         self.value = nn.Sequential(nn.Linear(features, features), nn.ReLU(inplace=True), nn.Linear(features, 1))
 
     def forward(self, j: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        concentration = F.softplus(self.policy(j).float()).view(-1, 2, 2) + 1.0  # alpha, beta > 1: unimodal
+        raw = self.policy(j).float().view(-1, 2, 2)
+        concentration = 1.0 + (self.max_concentration - 1.0) * torch.sigmoid(raw)
         return concentration, self.value(j).float()[:, 0]
 
 
@@ -62,14 +71,16 @@ class Coach(nn.Module):
             layers += [nn.Conv2d(c, width, 3, 2, 1), nn.ReLU(inplace=True)]
             c = width
         self.conv = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1), nn.Flatten())
-        self.speed = nn.Sequential(nn.Linear(1, 64), nn.ReLU(inplace=True))
+        self.measurements = nn.Sequential(nn.Linear(3, 64), nn.ReLU(inplace=True))
         self.latent = nn.Sequential(nn.Linear(c + 64, cfg.features), nn.ReLU(inplace=True))
-        self.heads = Heads(cfg.features)
+        self.heads = Heads(cfg.features, cfg.max_concentration)
 
-    def forward(self, bev: torch.Tensor, route_map: torch.Tensor, speed: torch.Tensor
+    def forward(self, bev: torch.Tensor, route_map: torch.Tensor, speed: torch.Tensor, previous_action: torch.Tensor
                 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """-> (latent j (N, F), Beta concentrations (N, 2, 2), value (N,) in reward units)."""
-        j = self.latent(torch.cat([self.conv(self.input(bev, route_map)), self.speed(speed.float() / SPEED_SCALE)], 1))
+        """speed (N, 1), previous_action (N, 2) -> (latent j (N, F), Beta concentrations (N, 2, 2),
+        value (N,) in reward units)."""
+        m = self.measurements(torch.cat([speed.float() / SPEED_SCALE, previous_action.float()], 1))
+        j = self.latent(torch.cat([self.conv(self.input(bev, route_map)), m], 1))
         return (j, *self.heads(j))
 
 
@@ -78,7 +89,7 @@ class Student(nn.Module):
         super().__init__()
         self.encoder = CameraEncoder(cfg.student)
         self.latent = nn.Sequential(nn.Linear(cfg.student.features, cfg.features), nn.ReLU(inplace=True))
-        self.heads = Heads(cfg.features)
+        self.heads = Heads(cfg.features, cfg.max_concentration)
         self.speed = nn.Sequential(nn.Linear(cfg.student.widths[-1], 256), nn.ReLU(inplace=True), nn.Linear(256, 1))
 
     def forward(self, image: torch.Tensor, route_map: torch.Tensor, speed: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -94,11 +105,11 @@ def mean_action(concentration: torch.Tensor) -> torch.Tensor:
     return 2 * alpha / (alpha + beta) - 1
 
 
-PRIVILEGED = ("bev", "route_map", "speed")  # what the coach reads
+PRIVILEGED = ("bev", "route_map", "speed", PREVIOUS_ACTION)  # what the coach reads
 
 
 class Roach(TeacherStudent, nn.Module):
-    fields = ("image", "route_map", "speed", "action", "bev", "route", "vehicles", "light")
+    fields = ("image", "route_map", "speed", "action", "bev", "route", "vehicles", "light", PREVIOUS_ACTION)
     inputs = ("image", "route_map", "speed")
 
     def __init__(self, cfg: RoachConfig, sensors) -> None:
