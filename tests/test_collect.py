@@ -9,12 +9,11 @@ import sys
 import time
 from dataclasses import replace
 
-import pytest
-
-from benchmark.data.collect import collect
 import numpy as np
+import pytest
 import torch
 
+from benchmark.data.collect import collect
 from benchmark.data.dataset import PREVIOUS_ACTION, SequenceDataset, ShardError, load_shard
 from benchmark.profiles import get_profile
 

@@ -84,10 +84,10 @@ def seed_everything(seed: int) -> None:
 def optimizer_for(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optimizer:
     """AdamW with weight decay on weights only: biases, norm parameters (1-D) and the depth prior
     (a bias table) are exempt."""
-    params = [(n, p) for n, p in model.named_parameters() if p.requires_grad]
-    exempt_names = {n for n, p in params if p.dim() <= 1 or n.endswith("depth_prior")}
-    decay = [p for n, p in params if n not in exempt_names]
-    exempt = [p for n, p in params if n in exempt_names]
+    decay, exempt = [], []
+    for name, p in model.named_parameters():
+        if p.requires_grad:
+            (exempt if p.dim() <= 1 or name.endswith("depth_prior") else decay).append(p)
     return torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
                               {"params": exempt, "weight_decay": 0.0}], lr=cfg.lr, fused=True)
 
