@@ -59,7 +59,7 @@ def lift_statistics(model, batch: dict[str, torch.Tensor]) -> dict[str, float] |
         image = batch["image"].flatten(0, 1)
         features, depth = enc.image(model.normalise(image))
         lifted = enc.lift_norm(enc.splat(features, depth))
-        route = enc.route(batch["route_map"].flatten(0, 1)[:, None].float() / 255.0)
+        route = model.route_feature(batch["route_map"].flatten(0, 1))
         entropy = -(depth.float() * depth.float().clamp_min(1e-12).log()).sum(1).mean()
     return {"lifted": float(lifted.abs().mean()), "route": float(route.abs().mean()), "depth_entropy": float(entropy),
             "uniform": math.log(depth.shape[1])}

@@ -81,11 +81,15 @@ class Mile(nn.Module):
         """uint8 image -> the ImageNet-normalised float input of the image encoder."""
         return (image.float() / 255.0 - self.mean) / self.std
 
+    def route_feature(self, route: torch.Tensor) -> torch.Tensor:
+        """route map (N, R, R) uint8 -> r_t (N, Cr)."""
+        return self.encoder.route(route[:, None].float() / 255.0)
+
     def embed(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """image (N, 3, H, W) uint8, route (N, R, R) uint8, speed (N, 1) -> the embedding x_t (N, E)
         or (N, C, h, w), and the route feature r_t (N, Cr) that the policy reads."""
         x = self.normalise(image)
-        r = self.encoder.route(route[:, None].float() / 255.0)  # (N, Cr)
+        r = self.route_feature(route)
         return self.encoder(x, r.detach() if self.cfg.route_to_policy else r, speed.float()), r
 
     def heads(self, latent: torch.Tensor, route: torch.Tensor, decode: bool = True) -> dict:
