@@ -86,6 +86,20 @@ def test_pid_stops_on_waypoints_bunched_at_the_ego():
     assert action[0] < 0 and world.ego.speed < 0.05
 
 
+def test_lbc_reads_its_desired_speed_from_all_waypoints():
+    """A start from a standstill at 2 m/s^2 (waypoints 0.4 s apart): the first two intervals ask
+    for 0.8 m/s, all five for 2.0 m/s, as LBC's released agent reads them; LBC's agent does so."""
+    ahead = np.stack([0.5 * 2.0 * (0.4 * np.arange(1, 6)) ** 2, np.zeros(5)], 1)
+    first = WaypointController(PidConfig(), interval=0.4, dt=0.2)
+    every = WaypointController(PidConfig(speed_intervals=None), interval=0.4, dt=0.2)
+    assert first.desired_speed(ahead) == pytest.approx(0.8)
+    assert every.desired_speed(ahead) == pytest.approx(2.0)
+    profile = get_profile("ci")
+    for name, intervals in (("lbc", None), ("transfuser", 2)):
+        model = build_model(compose(["profile=ci", f"model={name}"]).model, profile.sensors)
+        assert BaselineAgent(model, profile.sensors, profile.world.policy_hz).pid.speed_intervals == intervals
+
+
 def expert_drive(town: str, seed: int, ticks: int) -> dict:
     """The fields a shard stores, and the true poses and car positions, of an expert drive with
     the collection's steering perturbations (profile small: 60 m of simulated traffic)."""

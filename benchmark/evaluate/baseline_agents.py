@@ -65,6 +65,8 @@ class BaselineAgent:
         self.model = model
         # Only the sensors the network reads are rendered (labels and lidar cost time every tick).
         self.sensors = replace(sensors, bev=None, lidar=sensors.lidar if "lidar" in model.inputs else None)
+        if hasattr(model, "speed_intervals"):  # its published agent reads the desired speed its own way
+            pid = replace(pid, speed_intervals=model.speed_intervals)
         self.pid = pid
         self.seconds: list[float] = []
         waypoints = getattr(model.cfg, "waypoints", None)

@@ -30,6 +30,9 @@ class PidConfig:
     stop_speed: float = 0.4  # m/s: a desired speed below this brakes to a stop
     brake_ratio: float = 1.15  # brake when driving this much faster than desired
     brake: float = 0.5  # acceleration action of a brake
+    # waypoint intervals the desired speed averages: the first two (TransFuser's released agent
+    # reads the first), or None for all of them (LBC's released agent)
+    speed_intervals: int | None = 2
 
 
 class Pid:
@@ -67,8 +70,8 @@ class WaypointController:
         self.speed = Pid(cfg.speed_kp, cfg.speed_ki, cfg.speed_kd, cfg.window, dt)
 
     def desired_speed(self, waypoints: np.ndarray) -> float:
-        """The mean speed over the first two waypoint intervals."""
-        path = np.vstack([np.zeros((1, 2)), waypoints[:2]])
+        """The mean speed over the first `speed_intervals` waypoint intervals (all when None)."""
+        path = np.vstack([np.zeros((1, 2)), waypoints[:self.cfg.speed_intervals]])
         return float(np.linalg.norm(np.diff(path, axis=0), axis=1).mean() / self.interval)
 
     def __call__(self, waypoints: np.ndarray, speed: float) -> np.ndarray:

@@ -82,6 +82,9 @@ PRIVILEGED = ("bev", "route_map", "speed")  # what the teacher reads
 class Lbc(TeacherStudent, nn.Module):
     fields = ("image", "route_map", "speed", "bev", "route")
     inputs = ("image", "route_map", "speed")
+    # Its released agent's desired speed is the mean spacing of all the waypoints, not of the first
+    # ones: from a standstill the first intervals are short even when the plan is to leave.
+    speed_intervals = None
 
     def __init__(self, cfg: LbcConfig, sensors) -> None:
         super().__init__()
