@@ -145,3 +145,17 @@ def test_the_local_launcher_gives_the_debug_launchers_results(tmp_path):
         recs = records(tmp_path / launcher / "expert_only" / "ci")
         metrics[launcher] = {k: r["metrics"] for k, r in recs.items()}
     assert len(metrics["local"]) == 2 and metrics["local"] == metrics["debug"]
+
+
+def test_the_local_launcher_runs_no_more_trainings_than_the_cores_hold():
+    """2-thread trainings run one at a time on 2 cores, two at a time on 4; 1-thread evaluations two
+    at a time on 2 cores; never more than --max-parallel."""
+    from benchmark.specs.launchers import jobs_at_once
+    from benchmark.specs.plan import expand
+    from benchmark.specs.schema import load_spec
+
+    plan = expand(load_spec(Path(__file__).parent.parent / "ablations" / "baselines.yaml"), "small", (0,))
+    train, evaluate = plan.units["train"], plan.units["evaluate"]
+    assert {u.payload["config"]["train"]["threads"] for u in train} == {2}
+    assert [jobs_at_once(train, 2, cores) for cores in (1, 2, 3, 4)] == [1, 1, 1, 2]
+    assert [jobs_at_once(evaluate, p, 2) for p in (1, 2, 8)] == [1, 2, 2]

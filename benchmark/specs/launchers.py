@@ -2,7 +2,8 @@
 every job ends, reports failures as successes and has no concurrency cap):
 
   debug   in this process, one unit after another (a debugger sees everything)
-  local   submitit local jobs, at most `max_parallel` at once
+  local   submitit local jobs, at most `max_parallel` at once, and no more than the cores hold at
+          the units' thread counts
   slurm   one job array per stage, with a time limit; a unit that times out or is preempted is
           requeued (submitit Checkpointable) and its training resumes from its checkpoint
 
@@ -25,6 +26,7 @@ from submitit.core.utils import FailedJobError
 from tqdm import tqdm
 
 from benchmark.config import CONF_DIR, build
+from benchmark.cores import usable_cores
 from benchmark.specs.plan import Unit, unit_from, unit_to
 from benchmark.specs.records import read_json, write_json
 from benchmark.specs.units import Context, execute
@@ -86,12 +88,27 @@ def launch(units: list[Unit], ctx: Context, cfg: LauncherConfig, max_parallel: i
         return
     executor = submitit.LocalExecutor(folder=folder)
     executor.update_parameters(timeout_min=cfg.timeout_min)
+    at_once = jobs_at_once(units, max_parallel, usable_cores())
     pending, running = list(units), {}
     while pending or running:
-        while pending and len(running) < max_parallel:
+        while pending and len(running) < at_once:
             unit = pending.pop(0)
             running[executor.submit(UnitJob(), unit_to(unit), asdict(ctx))] = unit
         _wait(running, ctx, on_done, until_one=bool(pending))
+
+
+def unit_threads(unit: Unit) -> int:
+    """The torch threads a unit asks for: a training its config's `train.threads`, an evaluation
+    one (units.py), a collection its workers (processes, not threads: they share cores well)."""
+    return int(unit.payload["config"]["train"]["threads"]) if unit.stage == "train" else 1
+
+
+def jobs_at_once(units: list[Unit], max_parallel: int, cores: int) -> int:
+    """At most `max_parallel`, and no more jobs than `cores` hold at the units' thread counts: two
+    2-thread trainings on 2 cores wait for each other's descheduled threads at every operation
+    (measured: 10-15x slower than one after the other). A unit keeps its configured threads, so its
+    numbers do not depend on how many ran beside it."""
+    return max(1, min(max_parallel, cores // max(unit_threads(u) for u in units)))
 
 
 def slurm_parameters(cfg: LauncherConfig, stage: str, spec: str, max_parallel: int) -> dict:
