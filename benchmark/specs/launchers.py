@@ -106,8 +106,8 @@ def unit_threads(unit: Unit) -> int:
 def jobs_at_once(units: list[Unit], max_parallel: int, cores: int) -> int:
     """At most `max_parallel`, and no more jobs than `cores` hold at the units' thread counts: two
     2-thread trainings on 2 cores wait for each other's descheduled threads at every operation
-    (measured: 10-15x slower than one after the other). A unit keeps its configured threads, so its
-    numbers do not depend on how many ran beside it."""
+    (measured: CILRS small at 0.21 it/s beside LBC's, 4.6 it/s alone). A unit keeps its configured
+    threads, so its numbers do not depend on how many ran beside it."""
     return max(1, min(max_parallel, cores // max(unit_threads(u) for u in units)))
 
 
