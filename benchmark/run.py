@@ -82,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     cache = Path(args.cache) if args.cache else cache_dir()
     ctx = Context(str(results), str(cache), spec.spec, spec.version, args.profile, args.force)
     cost = dict(compose([f"profile={args.profile}"]).cost)
-    plan_text = describe(plan, estimate(plan, ctx, cost, args.rerun_failed), args.max_parallel)
+    cores = usable_cores() if launcher.name == "local" else None
+    plan_text = describe(plan, estimate(plan, ctx, cost, args.rerun_failed), args.max_parallel, cores)
     print(plan_text)
     if args.dry_run:
         return 0
@@ -95,7 +96,11 @@ def main(argv: list[str] | None = None) -> int:
     return 1 if failed or code else 0
 
 
-def describe(plan, costs: dict, max_parallel: int) -> str:
+def describe(plan, costs: dict, max_parallel: int, cores: int | None = None) -> str:
+    """The plan and its cost; with `cores` (the local launcher), each stage's jobs at once are
+    capped as the launcher caps them (`jobs_at_once`)."""
+    from benchmark.specs.launchers import jobs_at_once
+
     spec = plan.spec
     learned = spec.learned
     modes = len(spec.eval.modes)
@@ -111,12 +116,16 @@ def describe(plan, costs: dict, max_parallel: int) -> str:
         weathers = sorted({u.payload["weather"] for u in ev})
         lines.append(f"  evaluation: {towns}; weathers {', '.join(weathers)}")
     lines.append(f"  {'stage':>9} {'units':>6} {'cached':>7} {'to run':>7} {'est. cost':>10}")
-    total = 0.0
+    total, wall, at_once = 0.0, 0.0, {}
     for stage, c in costs.items():
+        units = plan.units[stage]
+        at_once[stage] = jobs_at_once(units, max_parallel, cores) if cores and units else max_parallel
         total += c["seconds"]
+        wall += c["seconds"] / at_once[stage]
         lines.append(f"  {stage:>9} {c['units']:>6} {c['cached']:>7} {c['todo']:>7} {_duration(c['seconds']):>10}")
-    lines.append(f"  estimated: {_duration(total)} of work, about {_duration(total / max_parallel)} "
-                 f"with {max_parallel} at once (profile cost figures, benchmark/conf/profile)")
+    jobs = ", ".join(f"{n} {stage}" for stage, n in at_once.items())
+    lines.append(f"  estimated: {_duration(total)} of work, about {_duration(wall)} with {jobs} job(s) at once "
+                 f"(profile cost figures, benchmark/conf/profile)")
     return "\n".join(lines)
 
 
