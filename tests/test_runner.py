@@ -18,6 +18,9 @@ import torch
 import yaml
 
 from benchmark.run import main
+from benchmark.specs.launchers import jobs_at_once
+from benchmark.specs.plan import expand
+from benchmark.specs.schema import load_spec
 
 STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=4"]
 
@@ -150,10 +153,6 @@ def test_the_local_launcher_gives_the_debug_launchers_results(tmp_path):
 def test_the_local_launcher_runs_no_more_trainings_than_the_cores_hold():
     """2-thread trainings run one at a time on 2 cores, two at a time on 4; 1-thread evaluations two
     at a time on 2 cores; never more than --max-parallel."""
-    from benchmark.specs.launchers import jobs_at_once
-    from benchmark.specs.plan import expand
-    from benchmark.specs.schema import load_spec
-
     plan = expand(load_spec(Path(__file__).parent.parent / "ablations" / "baselines.yaml"), "small", (0,))
     train, evaluate = plan.units["train"], plan.units["evaluate"]
     assert {u.payload["config"]["train"]["threads"] for u in train} == {2}
