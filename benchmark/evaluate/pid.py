@@ -30,8 +30,8 @@ class PidConfig:
     stop_speed: float = 0.4  # m/s: a desired speed below this brakes to a stop
     brake_ratio: float = 1.15  # brake when driving this much faster than desired
     brake: float = 0.5  # acceleration action of a brake
-    # waypoint intervals the desired speed averages: the first two (TransFuser's released agent
-    # reads the first), or None for all of them (LBC's released agent)
+    # waypoint intervals (from the ego on) the desired speed averages: the first two for TransFuser
+    # and LAV (TransFuser's released agent reads the second alone), None for all (LBC's released agent)
     speed_intervals: int | None = 2
 
 

@@ -20,6 +20,7 @@ from benchmark.specs.records import environment, locked, read_json, write_json
 # infraction type -> the per-km metric key of Table 5
 PER_KM = {"red_light": "red_light_per_km", "collision_vehicle": "vehicle_collision_per_km",
           "collision_pedestrian": "pedestrian_collision_per_km"}
+EVALUATION_THREADS = 1  # an evaluation drives one car: more threads only wait on each other
 SCORES = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward")
 
 
@@ -126,7 +127,7 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     from benchmark.models.registry import BASELINES
     from benchmark.profiles import get_profile
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(EVALUATION_THREADS)
     p = unit.payload
     extra = {}
     if "agent" in p:
