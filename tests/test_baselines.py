@@ -13,20 +13,21 @@ import torch
 
 from benchmark import ENV_ID
 from benchmark.config import compose
-from benchmark.data.collect import SteeringNoise
+from benchmark.data.collect import PulseNoise, collect
 from benchmark.evaluate.agents import load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
 from benchmark.evaluate.closed_loop import drive_route
+from benchmark.evaluate.on_policy import student_driver
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.models.baselines import targets
 from benchmark.models.baselines.roach import Heads, mean_action
-from benchmark.models.registry import BASELINES, build_model
-from benchmark.profiles import get_profile
+from benchmark.models.registry import BASELINES, build_model, model_config
+from benchmark.profiles import get_profile, profile_from
 from benchmark.sensors.frames import to_pixels, world_to_ego
 from benchmark.sim.expert import Expert, from_action
 from benchmark.specs.plan import expand
 from benchmark.specs.schema import load_spec
-from benchmark.train.loop import CHECKPOINT, seed_everything, train
+from benchmark.train.loop import CHECKPOINT, TrainingError, on_policy_data, seed_everything, train
 
 SPECS = Path(__file__).parent.parent / "ablations"
 STEPS = ["train.steps=2", "train.checkpoint_every=2", "train.log_every=1", "data.episodes=4", "data.frames=30"]
@@ -106,7 +107,7 @@ def expert_drive(town: str, seed: int, ticks: int) -> dict:
     profile = get_profile("small")
     env = gym.make(ENV_ID, town=town, route="random", seed=seed, world=profile.world, route_length=600.0)
     obs, _ = env.reset(seed=seed)
-    expert, noise = Expert(), SteeringNoise(0.2, 0.1, np.random.default_rng(seed))
+    expert, noise = Expert(), PulseNoise(0.2, 0.1, np.random.default_rng(seed))
     out = {"route": [], "speed": [], "vehicles": [], "pose": [], "ids": [], "cars": []}
     for _ in range(ticks):
         world = env.unwrapped.world
@@ -197,6 +198,24 @@ def test_each_baseline_builds_trains_and_drives_a_route(name, data_root, tmp_pat
     agent = BaselineAgent(model, profile.sensors, profile.world.policy_hz)
     route = drive_route(lambda: agent, "Town05", "CloudyNoon", 0, 0, profile)
     assert route["steps"] > 0 and 0 <= route["driving_score"] <= 100 and route["inference_hz"] > 0
+
+
+def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_expert_labels(data_root, tmp_path):
+    """DAgger (LBC's on-policy stage, Roach's rounds): after the offline phases the run's own
+    student drives fresh episodes with the expert labelling, and trains on them as well; a run
+    resumed at its end collects nothing again and reports the same."""
+    out = tmp_path / "run"
+    cfg = compose(["profile=ci", "model=roach", f"out={out}", *STEPS, "+model.on_policy.rounds=1",
+                   "+model.on_policy.episodes=1", "+model.on_policy.steps=2"])
+    with pytest.raises(TrainingError, match="needs a driver"):
+        train(cfg, tmp_path / "no-driver", data_root, quiet=True)
+    result = train(cfg, out, data_root, quiet=True, make_driver=student_driver)
+    assert result["steps"] == 4 and len(result["on_policy_frames"]) == 1 and result["on_policy_frames"][0] >= 12
+    episodes = on_policy_data(profile_from(cfg).data, model_config(cfg.model)[1].on_policy, 1)
+    student = np.load(out / "on-policy-1" / episodes.digest() / "shard-00000" / "speed.npy")
+    expert = np.load(collect(episodes, tmp_path / "expert", workers=1, quiet=True) / "shard-00000" / "speed.npy")
+    assert np.abs(student[:len(expert)] - expert[:len(student)]).max() > 0.5, "the student did not drive the round"
+    assert train(cfg, out, data_root, quiet=True, make_driver=student_driver) == result
 
 
 @pytest.mark.parametrize("name, teacher", [("lbc", "teacher"), ("roach", "coach")])

@@ -66,3 +66,16 @@ def test_truncated_shard_is_named(tmp_path):
     (shard / "action.npy").write_bytes(data[: len(data) // 2])
     with pytest.raises(ShardError, match=str(shard.name)):
         SequenceDataset(root, sequence_length=4)
+
+
+def test_throttle_noise_perturbs_the_drive_and_off_keeps_the_data_set_name(tmp_path):
+    """Acceleration pulses change what is driven (the speeds), while the steering pulses draw the
+    same sequence as without them; at 0 the data set keeps the name it had before the option."""
+    assert replace(TINY, throttle_noise=0.0, throttle_noise_peak=0.9).digest() == TINY.digest()
+    noisy = replace(TINY, episodes=1, throttle_noise=1.0)
+    assert noisy.digest() != TINY.digest()
+    speeds = []
+    for cfg in (replace(TINY, episodes=1), noisy):
+        root = collect(cfg, tmp_path, workers=1, quiet=True)
+        speeds.append(np.load(next(root.glob("shard-*")) / "speed.npy"))
+    assert np.abs(speeds[0] - speeds[1]).max() > 0.3

@@ -8,7 +8,7 @@ defaults:
   - data: small
   - eval: small
   - profile: small  # selects its own world, sensors, data and eval
-  - optional sizes@model: ${profile}/${model}  # the model's sizes on a reduced profile: sizes/<profile>/<model>.yaml
+  - optional sizes@model: ${profile}/${model}  # the model's settings on a profile: sizes/<profile>/<model>.yaml
   - _self_
 
 seed: 0

@@ -8,6 +8,10 @@ and labels, memory-mappable), written under a temporary name and renamed when co
 killed run leaves no half-written shard and a rerun skips finished ones. Shards live under
 DIR/<hash of the data config>/ with a manifest; episodes are filtered as the released code does
 (normalised reward < 0.6, or a collision, which background traffic caused).
+
+With `make_driver`, a learned agent drives instead and the expert only labels what it sees (the
+on-policy data of DAgger, LBC's second stage and Roach's rounds): nothing is filtered then, the
+agent's mistakes being what that data is for.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 from tqdm import tqdm
@@ -33,6 +38,9 @@ from benchmark.sim.world import WorldConfig
 
 TRAIN_TOWNS = ("Town01", "Town03", "Town04", "Town06")
 MIN_NORM_REWARD = 0.6
+# A picklable factory of the agent that drives an episode (called once per episode, in the
+# worker): agent(obs, env) -> action, as in closed-loop evaluation.
+DriverFactory = Callable[[], Callable[[dict, object], np.ndarray]]
 
 
 @dataclass(frozen=True)
@@ -48,11 +56,16 @@ class DataConfig:
     seed: int = 0
     noise: float = 0.2  # share of frames driven with a steering perturbation (labels stay the expert's)
     noise_peak: float = 0.1  # largest perturbation, in normalised steering units (x pi/3 rad)
+    throttle_noise: float = 0.0  # share of frames driven with an acceleration perturbation
+    throttle_noise_peak: float = 0.4  # in normalised acceleration units (x 6 m/s^2)
     world: WorldConfig = field(default_factory=WorldConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
     def digest(self) -> str:
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True, default=str).encode()).hexdigest()[:12]
+        fields = asdict(self)
+        if not self.throttle_noise:  # off: the data sets collected before it existed keep their names
+            del fields["throttle_noise"], fields["throttle_noise_peak"]
+        return hashlib.sha256(json.dumps(fields, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
 def episode_settings(cfg: DataConfig, index: int) -> tuple[str, str, int]:
@@ -62,13 +75,15 @@ def episode_settings(cfg: DataConfig, index: int) -> tuple[str, str, int]:
     return town, weather, cfg.seed * 1_000_003 + index
 
 
-class SteeringNoise:
-    """Triangular steering perturbations of 1-2 s added to the executed command, never to the label.
+class PulseNoise:
+    """Triangular perturbations of 1-2 s added to one executed command, never to the label.
 
     The paper's expert (Roach) is a stochastic RL policy, so its data holds small deviations and
     their corrections; a deterministic expert's data holds none, and a cloned policy then cannot
     recover from its own drift. Perturbing what is executed while recording what the expert
-    commands (DART, as in CIL's noise injection) puts those corrections back in the data.
+    commands (DART, as in CIL's noise injection) puts those corrections back in the data: on the
+    steering, drifts off the lane; on the acceleration, arriving at a stop line too fast (the
+    expert's label then brakes hard) or crawling where the road is free (the label drives on).
     """
 
     def __init__(self, share: float, peak: float, rng: np.random.Generator) -> None:
@@ -89,14 +104,17 @@ class SteeringNoise:
         return value
 
 
-def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
-    """Drive one episode with the expert and write its shard; returns its manifest entry."""
+def collect_episode(cfg: DataConfig, index: int, root: Path, make_driver: DriverFactory | None = None) -> dict:
+    """Drive one episode with the expert (or `make_driver`'s agent, the expert labelling) and write
+    its shard; returns its manifest entry."""
     town, weather, seed = episode_settings(cfg, index)
     env = make_urban_env(town=town, weather=weather, route="random", seed=seed, world=cfg.world,
                          sensors=cfg.sensors, route_length=cfg.route_length)
     obs, _ = env.reset(seed=seed)
     expert = Expert()
-    noise = SteeringNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(seed))
+    driver = make_driver() if make_driver else None
+    steering = PulseNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(seed))
+    throttle = PulseNoise(cfg.throttle_noise, cfg.throttle_noise_peak, np.random.default_rng((seed, 1)))
     frames: dict[str, list[np.ndarray]] = {k: [] for k in obs}
     frames["action"] = []
     collided, steps = False, 0
@@ -106,7 +124,10 @@ def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
         for k, v in obs.items():
             frames[k].append(v)
         frames["action"].append(action)
-        executed = np.clip(action + np.array([0.0, noise()], dtype=np.float32), -1, 1)
+        if driver is None:
+            executed = np.clip(action + np.array([throttle(), steering()], dtype=np.float32), -1, 1)
+        else:
+            executed = np.asarray(driver(obs, env.unwrapped), dtype=np.float32)
         obs, _, term, trunc, info = env.step(executed)
         collided |= any(e["type"].startswith("collision") for e in info["events"])
         if term or trunc:
@@ -114,8 +135,9 @@ def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
     result = env.unwrapped.result()
     entry = {"index": index, "town": town, "weather": weather, "seed": seed, "frames": steps,
              "norm_reward": result["norm_reward"], "collision": collided}
-    if result["norm_reward"] < MIN_NORM_REWARD or collided or steps < 2:
-        entry["rejected"] = "norm_reward < 0.6" if not collided else "collision"
+    rejected = rejection(entry, on_policy=driver is not None)
+    if rejected:
+        entry["rejected"] = rejected
         _write_json(root / f"rejected-{index:05d}.json", entry)
         return entry
     tmp = root / f".tmp-{index:05d}-{os.getpid()}"
@@ -126,6 +148,18 @@ def collect_episode(cfg: DataConfig, index: int, root: Path) -> dict:
     _write_json(tmp / "episode.json", entry)
     os.replace(tmp, root / f"shard-{index:05d}")  # atomic: a shard exists whole or not at all
     return entry
+
+
+def rejection(entry: dict, on_policy: bool) -> str | None:
+    """Why an episode is not kept, if it is not: the expert's failures (background traffic caused
+    them) are dropped, an agent's are the on-policy data."""
+    if entry["frames"] < 2:
+        return "too short"
+    if not on_policy and entry["collision"]:
+        return "collision"
+    if not on_policy and entry["norm_reward"] < MIN_NORM_REWARD:
+        return "norm_reward < 0.6"
+    return None
 
 
 def _write_json(path: Path, data: dict) -> None:
@@ -156,21 +190,24 @@ def _finished_entry(path: Path) -> dict:
         raise ShardError(f"{path} is corrupt or truncated: {err}; delete {damaged} and rerun the collection") from err
 
 
-def _work(args: tuple[DataConfig, int, str]) -> dict:
-    cfg, index, root = args
-    return collect_episode(cfg, index, Path(root))
+def _work(args: tuple[DataConfig, int, str, DriverFactory | None]) -> dict:
+    cfg, index, root, make_driver = args
+    return collect_episode(cfg, index, Path(root), make_driver)
 
 
-def collect(cfg: DataConfig, out: Path, workers: int | None = None, quiet: bool = False) -> Path:
-    """Collect every missing episode of `cfg` under out/<digest>; returns that folder."""
+def collect(cfg: DataConfig, out: Path, workers: int | None = None, quiet: bool = False,
+            make_driver: DriverFactory | None = None) -> Path:
+    """Collect every missing episode of `cfg` under out/<digest>; returns that folder. The folder
+    names the data config only: on-policy data (`make_driver`) belongs in a folder of its own."""
     root = Path(out) / cfg.digest()
     root.mkdir(parents=True, exist_ok=True)
     with open(root / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # a second collector of the same data waits, then finds it done
-        return _collect_locked(cfg, root, workers, quiet)
+        return _collect_locked(cfg, root, workers, quiet, make_driver)
 
 
-def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: bool) -> Path:
+def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: bool,
+                    make_driver: DriverFactory | None) -> Path:
     for stale in root.glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)  # left by a killed run
     _write_json(root / "config.json", {"digest": cfg.digest(), "config": asdict(cfg)})
@@ -185,7 +222,7 @@ def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: boo
     start = time.perf_counter()
     frames = 0
     bar = tqdm(total=len(todo), desc="collect", unit="episode", disable=quiet)
-    jobs = [(cfg, i, str(root)) for i in todo]
+    jobs = [(cfg, i, str(root), make_driver) for i in todo]
 
     def done(entry: dict) -> None:
         nonlocal frames

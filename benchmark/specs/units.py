@@ -107,12 +107,14 @@ def _train(unit: Unit, ctx: Context) -> dict:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from omegaconf import OmegaConf
 
+    from benchmark.evaluate.on_policy import student_driver
     from benchmark.train.loop import train
 
     cache = Path(ctx.cache)
     if ctx.force:
         shutil.rmtree(run_dir(cache, unit.key), ignore_errors=True)
-    result = train(OmegaConf.create(unit.payload["config"]), run_dir(cache, unit.key), cache / "data", quiet=True)
+    result = train(OmegaConf.create(unit.payload["config"]), run_dir(cache, unit.key), cache / "data", quiet=True,
+                   make_driver=student_driver)
     return {"metrics": result, "checkpoint": str(run_dir(cache, unit.key)),
             "checkpoint_sha256": checkpoint_sha256(cache, unit.key)}
 

@@ -10,6 +10,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its t
 from pathlib import Path  # noqa: E402
 
 from benchmark.config import ConfigError, compose  # noqa: E402
+from benchmark.evaluate.on_policy import student_driver  # noqa: E402  (the entry point wires the loop to a driver)
 from benchmark.sim.town import TownError  # noqa: E402
 from benchmark.train.loop import TrainingError, check_config, train  # noqa: E402
 
@@ -23,7 +24,7 @@ def main(argv: list[str]) -> int:
         return 2
     out = Path(cfg.out or f".cache/runs/{cfg.model.name}-{cfg.profile}-{cfg.seed}")
     try:
-        result = train(cfg, out, Path(cfg.data_root))
+        result = train(cfg, out, Path(cfg.data_root), make_driver=student_driver)
     except TrainingError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

@@ -10,6 +10,9 @@ hooks, used by the baselines (benchmark/models/baselines): `window(T)`, the fram
 its targets need the frames after the T it acts on (waypoints); `fields`, the shard fields it
 reads; `set_progress(p)`, the share of training done, and `phase_ends(steps)`, the step where each
 of its training phases ends (a teacher, then its student: each phase gets its own OneCycle schedule);
+`on_policy`, rounds in which the student drives and the expert labels (the last phases: each
+round's data is collected at its start, with the checkpoint written there, by the agent that
+`make_driver` builds from the run folder; the caller supplies it, as this loop never drives);
 `validation(batch)`, its own open-loop scores when it outputs no action (waypoints).
 """
 
@@ -20,8 +23,9 @@ import math
 import os
 import random
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import torch
@@ -29,7 +33,7 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from benchmark.config import ConfigError, build, typed
-from benchmark.data.collect import collect
+from benchmark.data.collect import DataConfig, DriverFactory, collect
 from benchmark.data.dataset import FIELDS, SequenceDataset
 from benchmark.models.losses import kl_balancing
 from benchmark.models.registry import build_model, model_config
@@ -38,6 +42,7 @@ from benchmark.profiles import profile_from
 VALIDATION_FRACTION = 0.1
 CHECKPOINT = "checkpoint.pt"
 EVENT_ACCELERATION = 0.5  # m/s^2 between two frames: a window where the expert brakes or starts
+ROUND_SEED = 7919  # on-policy round r drives the episodes of data seed + r x this: routes the expert data has not
 
 
 @dataclass(frozen=True)
@@ -182,8 +187,16 @@ def one_cycle(optimizer: torch.optim.Optimizer, tcfg: TrainConfig, ends: list[in
                                                pct_start=tcfg.pct_start)
 
 
-def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> dict:
-    """Train cfg.model on the profile's data into `out`; resumes from out/checkpoint.pt."""
+def on_policy_data(data: DataConfig, rounds, r: int) -> DataConfig:
+    """The episodes of on-policy round r: fresh routes in the train towns, no injected noise (the
+    student's own mistakes are the perturbation)."""
+    return replace(data, episodes=rounds.episodes, seed=data.seed + ROUND_SEED * r, noise=0.0, throttle_noise=0.0)
+
+
+def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
+          make_driver: Callable[[Path], DriverFactory] | None = None) -> dict:
+    """Train cfg.model on the profile's data into `out`; resumes from out/checkpoint.pt. A model
+    with on-policy rounds needs `make_driver` (benchmark.evaluate.on_policy.student_driver)."""
     tcfg = build(TrainConfig, cfg.train, "train")
     profile = profile_from(cfg)
     torch.set_num_threads(tcfg.threads)
@@ -197,10 +210,30 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
     seed_everything(int(cfg.seed))
     model = build_model(cfg.model, profile.sensors).to(device)
     window, fields = data_needs(model, T)
-    data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=train_shards)
-    pool = sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz)
     optimizer = optimizer_for(model, tcfg)
     ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
+    rounds = model.on_policy if hasattr(model, "on_policy") else None
+    first_round = len(ends) - (rounds.rounds if rounds else 0)  # the phase of on-policy round 1
+    if first_round < len(ends) and make_driver is None:
+        raise TrainingError(f"{cfg.model.name} has {rounds.rounds} on-policy rounds: training needs a driver "
+                            "(run it through python -m benchmark.train or the runner)")
+    on_policy_frames = []
+
+    def training_data(phase: int) -> tuple[SequenceDataset, list[int]]:
+        """The expert data, and the on-policy data of every round up to this phase's (collected
+        now if missing: the checkpoint on disk is the one the round starts from)."""
+        shards = [str(root / name) for name in train_shards]
+        on_policy_frames.clear()
+        for r in range(1, phase - first_round + 2):
+            round_root = collect(on_policy_data(profile.data, rounds, r), out / f"on-policy-{r}", quiet=quiet,
+                                 make_driver=make_driver(out))
+            manifest = json.loads((round_root / "manifest.json").read_text())
+            shards += [str(round_root / name) for name in manifest["shards"]]
+            on_policy_frames.append(manifest["frames"])
+        torch.set_num_threads(tcfg.threads)  # a driver collecting in this process drives on one
+        data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards)
+        return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz)
+
     scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
     last = {}
     ckpt_path = out / CHECKPOINT
@@ -214,12 +247,13 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
         scheduler.load_state_dict(ckpt["scheduler"])
         torch.set_rng_state(ckpt["rng"])
         last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
+    data, pool = training_data(phase)
     trim_log(out / "metrics.jsonl", step)
     log = open(out / "metrics.jsonl", "a")
-    bar = tqdm(total=tcfg.steps, initial=step, desc="train", unit="it", disable=quiet)
+    bar = tqdm(total=ends[-1], initial=step, desc="train", unit="it", disable=quiet)
     model.train()
     start = time.perf_counter()
-    while step < tcfg.steps:
+    while step < ends[-1]:
         batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, step, int(cfg.seed))], device)
         if hasattr(model, "set_progress"):
             model.set_progress(step / tcfg.steps)
@@ -244,17 +278,20 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False) -> d
         last = {k: float(v.detach()) for k, v in losses.items()}
         bar.update(1)
         bar.set_postfix(loss=f"{last['total']:.3f}")
-        if step % tcfg.log_every == 0 or step == tcfg.steps:
+        if step % tcfg.log_every == 0 or step in ends:
             log.write(json.dumps({"step": step, "lr": scheduler.get_last_lr()[0], **last,
                                   "seconds": round(time.perf_counter() - start, 2)}) + "\n")
             log.flush()
-        if step % tcfg.checkpoint_every == 0 or step == tcfg.steps:
+        if step % tcfg.checkpoint_every == 0 or step in ends:
             save_atomic({"model": model.state_dict(), "optimizer": optimizer.state_dict(),
                          "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state(), "step": step,
                          "loss": last}, ckpt_path)
+        if step in ends[first_round - 1:-1]:  # an on-policy round starts: the student drives
+            data, pool = training_data(phase)
     bar.close()
     log.close()
     result = {"final_loss": last.get("total", math.nan), "steps": step,
+              **({"on_policy_frames": list(on_policy_frames)} if on_policy_frames else {}),
               **open_loop(model, root, val_shards, window, fields, device, tcfg.precision)}
     (out / "result.json").write_text(json.dumps(result, indent=1))
     return result

@@ -132,13 +132,27 @@ def waypoint_scores(predicted: torch.Tensor, target: torch.Tensor) -> dict[str, 
     return {"waypoint_ade": float(error.mean()), "waypoint_fde": float(error[:, -1].mean())}
 
 
+@dataclass(frozen=True)
+class OnPolicyConfig:
+    """Rounds in which the student drives and the expert's world labels what it sees (DAgger: LBC's
+    on-policy stage, Roach's rounds). Each round collects `episodes` in the train towns with the
+    student at the wheel, then trains the student `steps` more on the expert data and every
+    round's so far, the teacher frozen."""
+
+    rounds: int = 0
+    episodes: int = 16
+    steps: int = 1000
+
+
 class TeacherStudent:
     """A privileged teacher trained first, then frozen while its student learns from its outputs
     (LBC's two stages, Roach's coach and IL agent), inside one model and one training loop: the
     loop reports the share of training done (`set_progress`), the model switches at
-    `teacher_share`."""
+    `teacher_share`. On-policy rounds (`on_policy`) follow as further student phases, each after
+    its data is collected (benchmark/train/loop.py)."""
 
     teacher_share: float
+    on_policy: OnPolicyConfig
     progress: float = 0.0
 
     def set_progress(self, progress: float) -> None:
@@ -151,9 +165,11 @@ class TeacherStudent:
         return self.progress < self.teacher_share
 
     def phase_ends(self, steps: int) -> list[int]:
-        """The steps where the teacher's and the student's phases end (`teaching` is
-        step / steps < teacher_share, so the teacher has the first ceil(share x steps))."""
-        return [math.ceil(self.teacher_share * steps), steps]
+        """The steps where the teacher's, the student's and each on-policy round's phases end
+        (`teaching` is step / steps < teacher_share, so the teacher has the first
+        ceil(share x steps); the rounds come after `steps`)."""
+        rounds = [steps + r * self.on_policy.steps for r in range(1, self.on_policy.rounds + 1)]
+        return [math.ceil(self.teacher_share * steps), steps, *rounds]
 
 
 def spatial_softargmax(heatmaps: torch.Tensor) -> torch.Tensor:

@@ -3,7 +3,8 @@
 the map, read out by a spatial soft-argmax; a camera student is then trained on the teacher's
 outputs, not on the recorded trajectory. PID controllers follow the waypoints
 (benchmark/evaluate/pid.py). Both stages run in one model and one training loop: the teacher for
-the first `teacher_share` of the steps, then the student with the teacher frozen.
+the first `teacher_share` of the steps, then the student with the teacher frozen, offline on the
+expert's frames and then on-policy (`on_policy` rounds: the student drives, the teacher labels).
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from benchmark.models.baselines.common import (CameraEncoder, PerceptionConfig, PrivilegedInput, TeacherStudent,
-                                               WaypointConfig, frames_of, geometry, pixels_to_ego, spatial_softargmax,
-                                               waypoint_scores)
+from benchmark.models.baselines.common import (CameraEncoder, OnPolicyConfig, PerceptionConfig, PrivilegedInput,
+                                               TeacherStudent, WaypointConfig, frames_of, geometry, pixels_to_ego,
+                                               spatial_softargmax, waypoint_scores)
 from benchmark.models.blocks import ResNet
 from benchmark.models.encoder import SPEED_SCALE
 
@@ -29,6 +30,7 @@ class LbcConfig:
     hidden: int = 256  # the student's waypoint head
     waypoints: WaypointConfig = field(default_factory=lambda: WaypointConfig(count=5))  # LBC: 5 waypoints
     teacher_share: float = 0.5  # of the training steps, before the student takes over
+    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # rounds after the offline student
 
 
 def upsample_block(c_in: int, c_out: int) -> nn.Sequential:
@@ -88,7 +90,7 @@ class Lbc(TeacherStudent, nn.Module):
 
     def __init__(self, cfg: LbcConfig, sensors) -> None:
         super().__init__()
-        self.cfg, self.teacher_share = cfg, cfg.teacher_share
+        self.cfg, self.teacher_share, self.on_policy = cfg, cfg.teacher_share, cfg.on_policy
         self.teacher = MapTeacher(cfg, sensors)
         self.student = CameraStudent(cfg)
 

@@ -8,8 +8,8 @@ Roach's coach is trained with PPO in CARLA; ours is trained from the same expert
 by the Beta likelihood of the expert's actions, the value by n-step temporal differences of
 Roach's reward (derived from the shards, `targets.roach_reward`), the expert being the behaviour
 policy. The coach trains for the first `teacher_share` of the steps, then the agent learns from
-the frozen coach, in one model and one training loop. No DAgger rounds (they need the agent
-driving in the simulator during training).
+the frozen coach, in one model and one training loop, and then in Roach's DAgger rounds
+(`on_policy`) on episodes the agent itself drove, the coach labelling its frames.
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ from torch import nn
 from torch.distributions import Beta, kl_divergence
 
 from benchmark.data.dataset import PREVIOUS_ACTION
-from benchmark.models.baselines.common import CameraEncoder, PerceptionConfig, PrivilegedInput, TeacherStudent, frames_of
+from benchmark.models.baselines.common import (CameraEncoder, OnPolicyConfig, PerceptionConfig, PrivilegedInput,
+                                               TeacherStudent, frames_of)
 from benchmark.models.baselines.targets import roach_reward
 from benchmark.models.encoder import SPEED_SCALE
 
@@ -38,6 +39,7 @@ class RoachConfig:
     value_steps: int = 8  # n of the coach's n-step value targets: frames after the acting ones
     max_concentration: float = 50.0  # of the Beta heads (Heads)
     teacher_share: float = 0.5  # of the training steps, for the coach
+    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # rounds after the offline student
     feature_loss: float = 0.05
     value_loss: float = 0.001
     speed_loss: float = 0.05
@@ -114,7 +116,7 @@ class Roach(TeacherStudent, nn.Module):
 
     def __init__(self, cfg: RoachConfig, sensors) -> None:
         super().__init__()
-        self.cfg, self.teacher_share = cfg, cfg.teacher_share
+        self.cfg, self.teacher_share, self.on_policy = cfg, cfg.teacher_share, cfg.on_policy
         self.coach = Coach(cfg, sensors)
         self.student = Student(cfg)
 

@@ -1,0 +1,27 @@
+"""The student at the wheel for on-policy data (DAgger): the training loop collects each round's
+episodes with the agent built here from the run's checkpoint, the expert labelling. It lives on
+the evaluation side because driving a trained model is what evaluation does; the loop receives it
+from its caller (benchmark.train's command line, the runner), never importing it."""
+
+from __future__ import annotations
+
+from functools import partial
+from pathlib import Path
+
+import torch
+
+from benchmark.evaluate.agents import load_checkpoint
+from benchmark.evaluate.baseline_agents import BaselineAgent
+
+
+def student_agent(run: str) -> BaselineAgent:
+    """The run's current checkpoint as a closed-loop agent, on one thread (collection runs one
+    episode per core)."""
+    torch.set_num_threads(1)
+    model, profile, _ = load_checkpoint(run)
+    return BaselineAgent(model, profile.sensors, profile.world.policy_hz)
+
+
+def student_driver(run: Path) -> partial:
+    """A picklable factory of the agent, for the collection's worker processes."""
+    return partial(student_agent, str(run))
