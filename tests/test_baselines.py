@@ -3,6 +3,7 @@ the waypoint and track targets derived from the shards match the simulator's tru
 each baseline builds, trains through the one training loop and drives a route."""
 
 import json
+import os
 from dataclasses import replace
 from pathlib import Path
 
@@ -200,10 +201,14 @@ def test_each_baseline_builds_trains_and_drives_a_route(name, data_root, tmp_pat
     assert route["steps"] > 0 and 0 <= route["driving_score"] <= 100 and route["inference_hz"] > 0
 
 
-def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_expert_labels(data_root, tmp_path):
+def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_expert_labels(data_root, tmp_path,
+                                                                                         monkeypatch):
     """DAgger (LBC's on-policy stage, Roach's rounds): after the offline phases the run's own
     student drives fresh episodes with the expert labelling, and trains on them as well; a run
-    resumed at its end collects nothing again and reports the same."""
+    resumed at its end collects nothing again and reports the same. Paths relative to the working
+    directory, as the runner's default cache."""
+    monkeypatch.chdir(tmp_path)
+    data_root, tmp_path = Path(os.path.relpath(data_root, tmp_path)), Path(".")
     out = tmp_path / "run"
     cfg = compose(["profile=ci", "model=roach", f"out={out}", *STEPS, "+model.on_policy.rounds=1",
                    "+model.on_policy.episodes=1", "+model.on_policy.steps=2"])

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -68,10 +69,13 @@ def test_truncated_shard_is_named(tmp_path):
         SequenceDataset(root, sequence_length=4)
 
 
-def test_throttle_noise_perturbs_the_drive_and_off_keeps_the_data_set_name(tmp_path):
+def test_throttle_noise_perturbs_the_drive_and_options_left_off_keep_the_data_set_name(tmp_path):
     """Acceleration pulses change what is driven (the speeds), while the steering pulses draw the
-    same sequence as without them; at 0 the data set keeps the name it had before the option."""
-    assert replace(TINY, throttle_noise=0.0, throttle_noise_peak=0.9).digest() == TINY.digest()
+    same sequence as without them. Options added after version 4, left at their defaults, keep the
+    name the committed records know the ci data set by."""
+    committed = {p.name for p in Path(__file__).parent.parent.glob("results/*/ci/collect-*.json")}
+    assert committed == {f"collect-{get_profile('ci').data.digest()}.json"}
+    assert replace(TINY, expert_stop_headway=0.6).digest() != TINY.digest()
     noisy = replace(TINY, episodes=1, throttle_noise=1.0)
     assert noisy.digest() != TINY.digest()
     speeds = []

@@ -4,6 +4,8 @@ determinism, and the diagnostic lane keeper firing the metrics."""
 import numpy as np
 import pytest
 
+from benchmark.metrics import V_MAX
+from benchmark.sim.driver import DriverParams
 from benchmark.sim.env import UrbanDrivingEnv
 from benchmark.sim.expert import Expert, LaneKeeper
 from benchmark.sim.lanes import PolylineLane
@@ -54,21 +56,41 @@ def hold_red(env, seconds: float = 35.0) -> None:
     assert env.world.signals.state("J", "W") == RED
 
 
-def test_expert_stops_at_red_light(monkeypatch):
+LATE_STOP = DriverParams(max_speed=V_MAX, stop_headway=0.6, stop_braking=4.0)
+
+
+def approach_red(monkeypatch, params: DriverParams | None) -> tuple[dict, list[tuple[float, float]]]:
+    """The expert's drive through the Cross junction held red: its route result and (distance of
+    its front to the stop line, speed) at each step while red."""
     env = make_env(monkeypatch, cross_town())
     hold_red(env)
-    stops = []
+    trace = []
     arm = env.road_map.arms["J"]["W"]
 
     def watch(env):
         to_line = float((arm.stop_line[0] - env.world.ego.position) @ -arm.u) - env.world.ego.LENGTH / 2
-        if env.world.signals.state("J", "W") == RED and env.world.ego.speed < 0.1 and 0 < to_line < 6:
-            stops.append(to_line)
+        if env.world.signals.state("J", "W") == RED:
+            trace.append((to_line, env.world.ego.speed))
 
-    result = run(env, Expert(), each=watch)
-    assert stops, "the expert never waited at the stop line"
+    return run(env, Expert(params), each=watch), trace
+
+
+@pytest.mark.parametrize("params", [None, LATE_STOP], ids=["default", "late_stop"])
+def test_expert_stops_at_red_light(monkeypatch, params):
+    result, trace = approach_red(monkeypatch, params)
+    assert any(speed < 0.1 and 0 < to_line < 6 for to_line, speed in trace), "the expert never waited at the stop line"
     assert result["infractions"]["red_light"] == 0
     assert result["termination"] == "route_completed"
+
+
+def test_a_shorter_stop_headway_brakes_later(monkeypatch):
+    """DriverParams.stop_headway: the expert keeps more of its speed until the light is near."""
+    def speed_at(trace, metres):
+        return min(trace, key=lambda p: abs(p[0] - metres))[1]
+
+    default, late = (approach_red(monkeypatch, params)[1] for params in (None, LATE_STOP))
+    assert speed_at(late, 15.0) > speed_at(default, 15.0) + 0.3
+    assert speed_at(late, 25.0) >= speed_at(default, 25.0)
 
 
 def test_lane_keeper_runs_the_red_light(monkeypatch):

@@ -33,6 +33,8 @@ from tqdm import tqdm
 
 from benchmark.cores import usable_cores
 from benchmark.sensors.suite import SensorConfig, make_urban_env
+from benchmark.metrics import V_MAX
+from benchmark.sim.driver import DriverParams
 from benchmark.sim.expert import Expert
 from benchmark.sim.world import WorldConfig
 
@@ -41,6 +43,12 @@ MIN_NORM_REWARD = 0.6
 # A picklable factory of the agent that drives an episode (called once per episode, in the
 # worker): agent(obs, env) -> action, as in closed-loop evaluation.
 DriverFactory = Callable[[], Callable[[dict, object], np.ndarray]]
+
+
+# Options added after version 4, hashed only when set: the data sets collected before them keep
+# their names (and the runs trained on them their records).
+LATER_OPTIONS = {"throttle_noise": 0.0, "throttle_noise_peak": 0.4, "expert_stop_headway": None,
+                 "expert_stop_braking": None}
 
 
 @dataclass(frozen=True)
@@ -58,13 +66,13 @@ class DataConfig:
     noise_peak: float = 0.1  # largest perturbation, in normalised steering units (x pi/3 rad)
     throttle_noise: float = 0.0  # share of frames driven with an acceleration perturbation
     throttle_noise_peak: float = 0.4  # in normalised acceleration units (x 6 m/s^2)
+    expert_stop_headway: float | None = None  # the expert's IDM towards stop lines (DriverParams.stop_headway)
+    expert_stop_braking: float | None = None
     world: WorldConfig = field(default_factory=WorldConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
     def digest(self) -> str:
-        fields = asdict(self)
-        if not self.throttle_noise:  # off: the data sets collected before it existed keep their names
-            del fields["throttle_noise"], fields["throttle_noise_peak"]
+        fields = {k: v for k, v in asdict(self).items() if k not in LATER_OPTIONS or v != LATER_OPTIONS[k]}
         return hashlib.sha256(json.dumps(fields, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
@@ -111,7 +119,8 @@ def collect_episode(cfg: DataConfig, index: int, root: Path, make_driver: Driver
     env = make_urban_env(town=town, weather=weather, route="random", seed=seed, world=cfg.world,
                          sensors=cfg.sensors, route_length=cfg.route_length)
     obs, _ = env.reset(seed=seed)
-    expert = Expert()
+    expert = Expert(DriverParams(max_speed=V_MAX, stop_headway=cfg.expert_stop_headway,
+                                 stop_braking=cfg.expert_stop_braking))
     driver = make_driver() if make_driver else None
     steering = PulseNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(seed))
     throttle = PulseNoise(cfg.throttle_noise, cfg.throttle_noise_peak, np.random.default_rng((seed, 1)))

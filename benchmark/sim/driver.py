@@ -38,6 +38,10 @@ class DriverParams:
     lookahead: float = 40.0
     lateral_acceleration: float = 2.0  # in bends (m/s^2)
     sample_step: float = 1.5
+    # IDM's time headway and comfortable braking towards a stop line (None: as behind a car). A
+    # shorter headway brakes later and firmer: where a camera can tell the light's colour.
+    stop_headway: float | None = None
+    stop_braking: float | None = None
 
 
 CLEARANCE_VEHICLE = 2.3  # path point to circle centre: half width 1.0 + circle 1.1 + margin
@@ -59,12 +63,14 @@ class Driver:
         self.p = params or DriverParams()
 
     # ---------------------------------------------------------------- longitudinal
-    def idm(self, speed: float, target: float, gap: float | None, other_speed: float, s0: float) -> float:
+    def idm(self, speed: float, target: float, gap: float | None, other_speed: float, s0: float,
+            headway: float | None = None, braking: float | None = None) -> float:
         p = self.p
+        headway, braking = headway or p.time_wanted, braking or p.comfort_braking
         acc = p.acceleration * (1 - (speed / max(target, 0.1)) ** p.delta)
         if gap is not None:
             dv = speed - other_speed
-            wanted = s0 + speed * p.time_wanted + speed * dv / (2 * np.sqrt(p.acceleration * p.comfort_braking))
+            wanted = s0 + speed * headway + speed * dv / (2 * np.sqrt(p.acceleration * braking))
             acc -= p.acceleration * (max(wanted, 0.0) / max(gap, 0.05)) ** 2
         return acc
 
@@ -252,7 +258,8 @@ class Driver:
         acc = self.idm(car.speed, target, gap, other_speed, self.p.distance_wanted)
         stop, _ = self.stop_reason(car, world)
         if stop is not None:
-            acc = min(acc, self.idm(car.speed, target, max(stop - self.p.stop_distance, 0.05), 0.0, 0.5))
+            acc = min(acc, self.idm(car.speed, target, max(stop - self.p.stop_distance, 0.05), 0.0, 0.5,
+                                    self.p.stop_headway, self.p.stop_braking))
         if car.remaining() < car.LENGTH:
             acc = min(acc, -car.speed)  # end of the plan: stop
         return acc, self.steering(car, pts, dist)

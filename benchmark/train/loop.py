@@ -35,6 +35,7 @@ from tqdm import tqdm
 from benchmark.config import ConfigError, build, typed
 from benchmark.data.collect import DataConfig, DriverFactory, collect
 from benchmark.data.dataset import FIELDS, SequenceDataset
+from benchmark.models.baselines.common import OnPolicyConfig
 from benchmark.models.losses import kl_balancing
 from benchmark.models.registry import build_model, model_config
 from benchmark.profiles import profile_from
@@ -187,10 +188,10 @@ def one_cycle(optimizer: torch.optim.Optimizer, tcfg: TrainConfig, ends: list[in
                                                pct_start=tcfg.pct_start)
 
 
-def on_policy_data(data: DataConfig, rounds, r: int) -> DataConfig:
+def on_policy_data(data: DataConfig, on_policy: OnPolicyConfig, r: int) -> DataConfig:
     """The episodes of on-policy round r: fresh routes in the train towns, no injected noise (the
     student's own mistakes are the perturbation)."""
-    return replace(data, episodes=rounds.episodes, seed=data.seed + ROUND_SEED * r, noise=0.0, throttle_noise=0.0)
+    return replace(data, episodes=on_policy.episodes, seed=data.seed + ROUND_SEED * r, noise=0.0, throttle_noise=0.0)
 
 
 def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
@@ -212,23 +213,23 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     window, fields = data_needs(model, T)
     optimizer = optimizer_for(model, tcfg)
     ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
-    rounds = model.on_policy if hasattr(model, "on_policy") else None
-    first_round = len(ends) - (rounds.rounds if rounds else 0)  # the phase of on-policy round 1
-    if first_round < len(ends) and make_driver is None:
-        raise TrainingError(f"{cfg.model.name} has {rounds.rounds} on-policy rounds: training needs a driver "
+    on_policy = getattr(model, "on_policy", OnPolicyConfig())
+    first_round = len(ends) - on_policy.rounds  # the phase of on-policy round 1
+    if on_policy.rounds and make_driver is None:
+        raise TrainingError(f"{cfg.model.name} has {on_policy.rounds} on-policy rounds: training needs a driver "
                             "(run it through python -m benchmark.train or the runner)")
     on_policy_frames = []
 
     def training_data(phase: int) -> tuple[SequenceDataset, list[int]]:
         """The expert data, and the on-policy data of every round up to this phase's (collected
         now if missing: the checkpoint on disk is the one the round starts from)."""
-        shards = [str(root / name) for name in train_shards]
+        shards = list(train_shards)  # names in `root`; the rounds' shards by their absolute paths
         on_policy_frames.clear()
         for r in range(1, phase - first_round + 2):
-            round_root = collect(on_policy_data(profile.data, rounds, r), out / f"on-policy-{r}", quiet=quiet,
+            round_root = collect(on_policy_data(profile.data, on_policy, r), out / f"on-policy-{r}", quiet=quiet,
                                  make_driver=make_driver(out))
             manifest = json.loads((round_root / "manifest.json").read_text())
-            shards += [str(round_root / name) for name in manifest["shards"]]
+            shards += [str((round_root / name).resolve()) for name in manifest["shards"]]
             on_policy_frames.append(manifest["frames"])
         torch.set_num_threads(tcfg.threads)  # a driver collecting in this process drives on one
         data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards)
