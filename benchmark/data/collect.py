@@ -32,8 +32,8 @@ import numpy as np
 from tqdm import tqdm
 
 from benchmark.cores import usable_cores
-from benchmark.sensors.suite import SensorConfig, make_urban_env
 from benchmark.metrics import V_MAX
+from benchmark.sensors.suite import SensorConfig, make_urban_env
 from benchmark.sim.driver import DriverParams
 from benchmark.sim.expert import Expert
 from benchmark.sim.world import WorldConfig

@@ -66,7 +66,8 @@ class Driver:
     def idm(self, speed: float, target: float, gap: float | None, other_speed: float, s0: float,
             headway: float | None = None, braking: float | None = None) -> float:
         p = self.p
-        headway, braking = headway or p.time_wanted, braking or p.comfort_braking
+        headway = p.time_wanted if headway is None else headway
+        braking = p.comfort_braking if braking is None else braking
         acc = p.acceleration * (1 - (speed / max(target, 0.1)) ** p.delta)
         if gap is not None:
             dv = speed - other_speed

@@ -134,7 +134,7 @@ def waypoint_scores(predicted: torch.Tensor, target: torch.Tensor) -> dict[str, 
 
 @dataclass(frozen=True)
 class OnPolicyConfig:
-    """Rounds in which the student drives and the expert's world labels what it sees (DAgger: LBC's
+    """Rounds in which the student drives and the expert labels the frames (DAgger: LBC's
     on-policy stage, Roach's rounds). Each round collects `episodes` in the train towns with the
     student at the wheel, then trains the student `steps` more on the expert data and every
     round's so far, the teacher frozen."""
