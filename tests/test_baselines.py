@@ -201,7 +201,8 @@ def test_each_baseline_builds_trains_and_drives_a_route(name, data_root, tmp_pat
     assert route["steps"] > 0 and 0 <= route["driving_score"] <= 100 and route["inference_hz"] > 0
 
 
-def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_expert_labels(data_root, tmp_path,
+@pytest.mark.parametrize("name", ["lbc", "roach"])
+def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_expert_labels(name, data_root, tmp_path,
                                                                                          monkeypatch):
     """DAgger (LBC's on-policy stage, Roach's rounds): after the offline phases the run's own
     student drives fresh episodes with the expert labelling, and trains on them as well; a run
@@ -210,7 +211,7 @@ def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_exp
     monkeypatch.chdir(tmp_path)
     data_root, tmp_path = Path(os.path.relpath(data_root, tmp_path)), Path(".")
     out = tmp_path / "run"
-    cfg = compose(["profile=ci", "model=roach", f"out={out}", *STEPS, "+model.on_policy.rounds=1",
+    cfg = compose(["profile=ci", f"model={name}", f"out={out}", *STEPS, "+model.on_policy.rounds=1",
                    "+model.on_policy.episodes=1", "+model.on_policy.steps=2"])
     with pytest.raises(TrainingError, match="needs a driver"):
         train(cfg, tmp_path / "no-driver", data_root, quiet=True)
