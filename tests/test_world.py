@@ -1,13 +1,14 @@
 """The world's rules, driven for real: lights, the expert at a red light and for a pedestrian,
 determinism, and the diagnostic lane keeper firing the metrics."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from benchmark.metrics import V_MAX
 from benchmark.sim.driver import DriverParams
 from benchmark.sim.env import UrbanDrivingEnv
-from benchmark.sim.expert import Expert, LaneKeeper
+from benchmark.sim.expert import EXPERT_PARAMS, Expert, LaneKeeper
 from benchmark.sim.lanes import PolylineLane
 from benchmark.sim.pedestrians import Pedestrian
 from benchmark.sim.signals import GREEN, RED, YELLOW, SignalPlan
@@ -56,7 +57,7 @@ def hold_red(env, seconds: float = 35.0) -> None:
     assert env.world.signals.state("J", "W") == RED
 
 
-LATE_STOP = DriverParams(max_speed=V_MAX, stop_headway=0.6, stop_braking=4.0)
+LATE_STOP = replace(EXPERT_PARAMS, stop_headway=0.6, stop_braking=4.0)
 
 
 def approach_red(monkeypatch, params: DriverParams | None) -> tuple[dict, list[tuple[float, float]]]:

@@ -24,7 +24,7 @@ import os
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Callable
 
@@ -32,10 +32,8 @@ import numpy as np
 from tqdm import tqdm
 
 from benchmark.cores import usable_cores
-from benchmark.metrics import V_MAX
 from benchmark.sensors.suite import SensorConfig, make_urban_env
-from benchmark.sim.driver import DriverParams
-from benchmark.sim.expert import Expert
+from benchmark.sim.expert import EXPERT_PARAMS, Expert
 from benchmark.sim.world import WorldConfig
 
 TRAIN_TOWNS = ("Town01", "Town03", "Town04", "Town06")
@@ -45,10 +43,9 @@ MIN_NORM_REWARD = 0.6
 DriverFactory = Callable[[], Callable[[dict, object], np.ndarray]]
 
 
-# Options added after version 4, hashed only when set: the data sets collected before them keep
-# their names (and the runs trained on them their records).
-LATER_OPTIONS = {"throttle_noise": 0.0, "throttle_noise_peak": 0.4, "expert_stop_headway": None,
-                 "expert_stop_braking": None}
+# Options added after version 4, hashed only off their defaults: the data sets collected before
+# them keep their names (and the runs trained on them their records).
+LATER_OPTIONS = ("throttle_noise", "throttle_noise_peak", "expert_stop_headway", "expert_stop_braking")
 
 
 @dataclass(frozen=True)
@@ -72,8 +69,9 @@ class DataConfig:
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
     def digest(self) -> str:
-        fields = {k: v for k, v in asdict(self).items() if k not in LATER_OPTIONS or v != LATER_OPTIONS[k]}
-        return hashlib.sha256(json.dumps(fields, sort_keys=True, default=str).encode()).hexdigest()[:12]
+        defaults = {f.name: f.default for f in fields(self) if f.name in LATER_OPTIONS}
+        hashed = {k: v for k, v in asdict(self).items() if k not in defaults or v != defaults[k]}
+        return hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
 def episode_settings(cfg: DataConfig, index: int) -> tuple[str, str, int]:
@@ -119,8 +117,7 @@ def collect_episode(cfg: DataConfig, index: int, root: Path, make_driver: Driver
     env = make_urban_env(town=town, weather=weather, route="random", seed=seed, world=cfg.world,
                          sensors=cfg.sensors, route_length=cfg.route_length)
     obs, _ = env.reset(seed=seed)
-    expert = Expert(DriverParams(max_speed=V_MAX, stop_headway=cfg.expert_stop_headway,
-                                 stop_braking=cfg.expert_stop_braking))
+    expert = Expert(replace(EXPERT_PARAMS, stop_headway=cfg.expert_stop_headway, stop_braking=cfg.expert_stop_braking))
     driver = make_driver() if make_driver else None
     steering = PulseNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(seed))
     throttle = PulseNoise(cfg.throttle_noise, cfg.throttle_noise_peak, np.random.default_rng((seed, 1)))

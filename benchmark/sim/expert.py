@@ -16,6 +16,8 @@ from benchmark.sim import lane_change
 from benchmark.sim.driver import Driver, DriverParams
 from benchmark.sim.vehicle import MAX_ACCELERATION, MAX_STEERING
 
+EXPERT_PARAMS = DriverParams(max_speed=V_MAX)  # the background drivers' rules at Roach's target speed
+
 
 def to_action(acceleration: float, wheel_angle: float) -> np.ndarray:
     """Physical command -> env action [acceleration, steering] in [-1, 1] (steering + = right, as CARLA)."""
@@ -29,7 +31,7 @@ def from_action(action: np.ndarray) -> tuple[float, float]:
 
 class Expert:
     def __init__(self, params: DriverParams | None = None) -> None:
-        self.driver = Driver(params or DriverParams(max_speed=V_MAX))
+        self.driver = Driver(params or EXPERT_PARAMS)
 
     def __call__(self, world) -> np.ndarray:
         ego = world.ego

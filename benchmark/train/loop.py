@@ -218,13 +218,13 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     if on_policy.rounds and make_driver is None:
         raise TrainingError(f"{cfg.model.name} has {on_policy.rounds} on-policy rounds: training needs a driver "
                             "(run it through python -m benchmark.train or the runner)")
-    on_policy_frames = []
 
-    def training_data(phase: int) -> tuple[SequenceDataset, list[int]]:
+    def training_data(phase: int) -> tuple[SequenceDataset, list[int], list[int]]:
         """The expert data, and the on-policy data of every round up to this phase's (collected
-        now if missing: the checkpoint on disk is the one the round starts from)."""
+        now if missing: the checkpoint on disk is the one the round starts from): the data set,
+        its sampling pool, and each round's frames."""
         shards = list(train_shards)  # names in `root`; the rounds' shards by their absolute paths
-        on_policy_frames.clear()
+        on_policy_frames = []
         for r in range(1, phase - first_round + 2):
             round_root = collect(on_policy_data(profile.data, on_policy, r), out / f"on-policy-{r}", quiet=quiet,
                                  make_driver=make_driver(out))
@@ -233,7 +233,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
             on_policy_frames.append(manifest["frames"])
         torch.set_num_threads(tcfg.threads)  # a driver collecting in this process drives on one
         data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards)
-        return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz)
+        return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz), on_policy_frames
 
     scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
     last = {}
@@ -248,7 +248,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         scheduler.load_state_dict(ckpt["scheduler"])
         torch.set_rng_state(ckpt["rng"])
         last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
-    data, pool = training_data(phase)
+    data, pool, on_policy_frames = training_data(phase)
     trim_log(out / "metrics.jsonl", step)
     log = open(out / "metrics.jsonl", "a")
     bar = tqdm(total=ends[-1], initial=step, desc="train", unit="it", disable=quiet)
@@ -288,11 +288,11 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
                          "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state(), "step": step,
                          "loss": last}, ckpt_path)
         if step in ends[first_round - 1:-1]:  # an on-policy round starts: the student drives
-            data, pool = training_data(phase)
+            data, pool, on_policy_frames = training_data(phase)
     bar.close()
     log.close()
     result = {"final_loss": last.get("total", math.nan), "steps": step,
-              **({"on_policy_frames": list(on_policy_frames)} if on_policy_frames else {}),
+              **({"on_policy_frames": on_policy_frames} if on_policy_frames else {}),
               **open_loop(model, root, val_shards, window, fields, device, tcfg.precision)}
     (out / "result.json").write_text(json.dumps(result, indent=1))
     return result
