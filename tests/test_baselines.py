@@ -201,11 +201,11 @@ def test_each_baseline_builds_trains_and_drives_a_route(name, data_root, tmp_pat
     assert route["steps"] > 0 and 0 <= route["driving_score"] <= 100 and route["inference_hz"] > 0
 
 
-@pytest.mark.parametrize("name", ["lbc", "roach"])
+@pytest.mark.parametrize("name", ["lbc", "roach", "mile"])
 def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_expert_labels(name, data_root, tmp_path,
                                                                                          monkeypatch):
-    """DAgger (LBC's on-policy stage, Roach's rounds): after the offline phases the run's own
-    student drives fresh episodes with the expert labelling, and trains on them as well; a run
+    """DAgger (LBC's on-policy stage, Roach's rounds; MILE's off-paper option): after the offline
+    phases the run's own student drives fresh episodes with the expert labelling, and trains on them as well; a run
     resumed at its end collects nothing again and reports the same. Paths relative to the working
     directory, as the runner's default cache."""
     monkeypatch.chdir(tmp_path)

@@ -14,6 +14,7 @@ from benchmark.run import main
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.specs.plan import Unit, expand
 from benchmark.specs.records import read_json, write_json
+from benchmark.specs.runner import step_share
 from benchmark.specs.schema import load_spec
 from benchmark.specs.units import Context, execute
 
@@ -121,6 +122,14 @@ def test_dry_run_prints_the_plan(capsys):
     out = capsys.readouterr().out
     assert "4 trained variant(s) x 3 seed(s), 2 deployment mode(s) (reset, recurrent)" in out
     assert "train     12" in out and "evaluate     48" in out
+
+
+def test_the_training_estimate_counts_on_policy_rounds():
+    """Small's LBC and Roach train 1,000 student steps more in their round (sizes/small): the dry run's
+    cost scales with them, the other models cost the profile's figure."""
+    plan = expand(load_spec(SPECS_DIR / "baselines.yaml"), "small", (0,))
+    shares = {u.name.split()[1]: step_share(u.payload["config"]) for u in plan.units["train"]}
+    assert shares == {"cilrs": 1.0, "lbc": 1.25, "transfuser": 1.0, "roach": 1.25, "lav": 1.0, "mile": 1.0}
 
 
 def test_records_are_written_whole(tmp_path):

@@ -10,15 +10,18 @@ from pathlib import Path
 
 import torch
 
-from benchmark.evaluate.agents import load_checkpoint
+from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
 
 
-def student_agent(run: str) -> BaselineAgent:
+def student_agent(run: str) -> BaselineAgent | MileAgent:
     """The run's current checkpoint as a closed-loop agent, on one thread (collection runs one
-    episode per core)."""
+    episode per core); MILE in its evaluation's default mode, recurrent."""
     torch.set_num_threads(1)
-    model, profile, _ = load_checkpoint(run)
+    model, profile, cfg = load_checkpoint(run)
+    if cfg.model.name == "mile":
+        return MileAgent(model, profile.sensors, "recurrent", int(cfg.train.sequence_length),
+                         policy_hz=profile.world.policy_hz)
     return BaselineAgent(model, profile.sensors, profile.world.policy_hz)
 
 

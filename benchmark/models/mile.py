@@ -4,6 +4,7 @@ BEV decoder, assembled; and its training losses. Each part lives in its own modu
 Ablation switches are config fields: `encoder.lift` (no 3D), `recurrent` (single frame, no
 RSSM, T = 1), `losses.kl` = 0 (no prior/posterior matching), `losses.segmentation` = 0 (no
 segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU).
+`on_policy` adds DAgger rounds after the offline training, which the paper does not have.
 
 `route_to_policy` (our default, docs/deviations.md): the policy reads the route feature r_t beside
 [h, s], and the route encoder learns from the action loss alone (the BEV and the posterior see
@@ -23,6 +24,7 @@ from benchmark.models.decoder import DecoderConfig, StyleDecoder
 from benchmark.models.encoder import EncoderConfig, ObservationEncoder
 from benchmark.models.lift_splat import LiftConfig
 from benchmark.models.losses import LossConfig, bev_losses, kl_balancing
+from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.policy import Policy
 from benchmark.models.rssm import Rssm, RssmConfig
 
@@ -42,13 +44,14 @@ class MileConfig:
     recurrent: bool = True  # False: the single-frame ablation
     squeeze: int = 1024  # spatial latents: width of the pooled vector the policy and styles see
     route_to_policy: bool = True  # policy on [h, s, r_t]; False: on [h, s] (the released code)
+    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # none in the paper: it learns offline
 
 
 class Mile(nn.Module):
     def __init__(self, cfg: MileConfig, K: np.ndarray, M: np.ndarray, image_shape: tuple[int, int],
                  bev_size: int, route_size: int) -> None:
         super().__init__()
-        self.cfg = cfg
+        self.cfg, self.on_policy = cfg, cfg.on_policy
         spatial = cfg.rssm.spatial
         enc_cfg = EncoderConfig(**{**cfg.encoder.__dict__, "spatial": spatial})
         self.encoder = ObservationEncoder(enc_cfg, cfg.lift, K, M, image_shape)
@@ -77,6 +80,10 @@ class Mile(nn.Module):
         self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
 
     # ---------------------------------------------------------------- parts
+    def phase_ends(self, steps: int) -> list[int]:
+        """One offline phase, then each on-policy round's (docs/deviations.md: a probe, off by default)."""
+        return [steps, *self.on_policy.ends(steps)]
+
     def normalise(self, image: torch.Tensor) -> torch.Tensor:
         """uint8 image -> the ImageNet-normalised float input of the image encoder."""
         return (image.float() / 255.0 - self.mean) / self.std

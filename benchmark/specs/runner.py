@@ -37,6 +37,13 @@ def status(unit: Unit, ctx: Context, rerun_failed: bool) -> str:
     return "todo"
 
 
+def step_share(config: dict) -> float:
+    """A training's steps, on-policy rounds included, over the profile's steps the cost figure is for."""
+    steps = config["train"]["steps"]
+    rounds = config["model"].get("on_policy") or {}
+    return (steps + rounds.get("rounds", 0) * rounds.get("steps", 0)) / steps
+
+
 def estimate(plan: Plan, ctx: Context, cost: dict, rerun_failed: bool = False) -> dict[str, dict]:
     """Per stage: units, cached, to run and the estimated seconds of what is to run."""
     out = {}
@@ -45,7 +52,12 @@ def estimate(plan: Plan, ctx: Context, cost: dict, rerun_failed: bool = False) -
         states = [status(u, ctx, rerun_failed) for u in units]
         todo = [u for u, state in zip(units, states) if state == "todo"]
         routes = sum(len(s["routes"]) for u in todo for s in u.payload.get("settings", []))
-        seconds = routes * cost["route"] if stage == "evaluate" else len(todo) * cost[stage]
+        if stage == "evaluate":
+            seconds = routes * cost["route"]
+        elif stage == "train":
+            seconds = sum(cost["train"] * step_share(u.payload["config"]) for u in todo)
+        else:
+            seconds = len(todo) * cost[stage]
         out[stage] = {"units": len(units), "cached": states.count("cached"), "todo": len(todo), "seconds": seconds}
     return out
 

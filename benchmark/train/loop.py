@@ -35,8 +35,8 @@ from tqdm import tqdm
 from benchmark.config import ConfigError, build, typed
 from benchmark.data.collect import DataConfig, DriverFactory, collect
 from benchmark.data.dataset import FIELDS, SequenceDataset
-from benchmark.models.baselines.common import OnPolicyConfig
 from benchmark.models.losses import kl_balancing
+from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
 from benchmark.profiles import profile_from
 

@@ -14,6 +14,7 @@ from torch import nn
 from benchmark.models.blocks import ResNet
 from benchmark.models.encoder import SPEED_SCALE, RouteEncoder
 from benchmark.models.mile import IMAGE_MEAN, IMAGE_STD, N_CLASSES
+from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.baselines.targets import FRAME_SECONDS, waypoints
 from benchmark.sensors.frames import grid_centres, to_pixels
 
@@ -132,18 +133,6 @@ def waypoint_scores(predicted: torch.Tensor, target: torch.Tensor) -> dict[str, 
     return {"waypoint_ade": float(error.mean()), "waypoint_fde": float(error[:, -1].mean())}
 
 
-@dataclass(frozen=True)
-class OnPolicyConfig:
-    """Rounds in which the student drives and the expert labels the frames (DAgger: LBC's
-    on-policy stage, Roach's rounds). Each round collects `episodes` in the train towns with the
-    student at the wheel, then trains the student `steps` more on the expert data and every
-    round's so far, the teacher frozen."""
-
-    rounds: int = 0
-    episodes: int = 16
-    steps: int = 1000
-
-
 class TeacherStudent:
     """A privileged teacher trained first, then frozen while its student learns from its outputs
     (LBC's two stages, Roach's coach and IL agent), inside one model and one training loop: the
@@ -168,8 +157,7 @@ class TeacherStudent:
         """The steps where the teacher's, the student's and each on-policy round's phases end
         (`teaching` is step / steps < teacher_share, so the teacher has the first
         ceil(share x steps); the rounds come after `steps`)."""
-        rounds = [steps + r * self.on_policy.steps for r in range(1, self.on_policy.rounds + 1)]
-        return [math.ceil(self.teacher_share * steps), steps, *rounds]
+        return [math.ceil(self.teacher_share * steps), steps, *self.on_policy.ends(steps)]
 
 
 def spatial_softargmax(heatmaps: torch.Tensor) -> torch.Tensor:

@@ -15,11 +15,12 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from benchmark.models.baselines.common import (CameraEncoder, OnPolicyConfig, PerceptionConfig, PrivilegedInput,
+from benchmark.models.baselines.common import (CameraEncoder, PerceptionConfig, PrivilegedInput,
                                                TeacherStudent, WaypointConfig, frames_of, geometry, pixels_to_ego,
                                                spatial_softargmax, waypoint_scores)
 from benchmark.models.blocks import ResNet
 from benchmark.models.encoder import SPEED_SCALE
+from benchmark.models.on_policy import OnPolicyConfig
 
 
 @dataclass(frozen=True)

@@ -22,10 +22,11 @@ from torch import nn
 from torch.distributions import Beta, kl_divergence
 
 from benchmark.data.dataset import PREVIOUS_ACTION
-from benchmark.models.baselines.common import (CameraEncoder, OnPolicyConfig, PerceptionConfig, PrivilegedInput,
+from benchmark.models.baselines.common import (CameraEncoder, PerceptionConfig, PrivilegedInput,
                                                TeacherStudent, frames_of)
 from benchmark.models.baselines.targets import roach_reward
 from benchmark.models.encoder import SPEED_SCALE
+from benchmark.models.on_policy import OnPolicyConfig
 
 EPS = 1e-3  # actions are mapped into (EPS, 1 - EPS) for the Beta likelihood
 

@@ -1,0 +1,22 @@
+"""On-policy rounds (DAgger): after the offline phases the model itself drives, the expert labels
+what it sees, and the model trains on the expert data plus every round's so far. LBC's on-policy
+stage and Roach's rounds; for MILE an option off by default (the paper trains it offline only).
+The training loop runs the rounds (benchmark/train/loop.py); a model declares them here."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class OnPolicyConfig:
+    """`rounds` rounds, each collecting `episodes` train-town episodes with the model at the wheel,
+    then training `steps` more."""
+
+    rounds: int = 0
+    episodes: int = 16
+    steps: int = 1000
+
+    def ends(self, steps: int) -> list[int]:
+        """The steps where each round's phase ends, after the offline `steps`."""
+        return [steps + r * self.steps for r in range(1, self.rounds + 1)]
