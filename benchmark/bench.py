@@ -11,6 +11,9 @@ python -m benchmark.bench train --profile small [--steps 20]
     training iterations/s and samples/s (frames) of MILE on the profile's batch shapes.
 python -m benchmark.bench deploy --checkpoint RUN_DIR [--steps 100] [--sequence-length 12]
     MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run.
+python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
+    one PPO iteration of the run's Roach coach on the run's profile (Roach's settings, a rollout
+    of --steps transitions): rollout transitions/s, the update's seconds, the mean return.
 python -m benchmark.bench traffic --profile small [--seeds 0,1,2] [--towns Town01,...]
     the expert on every route of every town: its driving score, the share of routes in which
     background cars crashed among themselves or into pedestrians, traffic counts and speed.
@@ -226,9 +229,35 @@ def bench_deploy(checkpoint: str, steps: int, sequence_length: int) -> None:
     print(f"  recurrent / reset: {hz['recurrent'] / hz['reset']:.1f}x (paper: 43.0 / 6.2 = 6.9x)")
 
 
+def bench_ppo(checkpoint: str, steps: int) -> None:
+    from dataclasses import replace
+
+    import torch
+
+    from benchmark.evaluate.agents import load_checkpoint
+    from benchmark.train import ppo
+
+    torch.set_num_threads(1)
+    model, profile, _ = load_checkpoint(checkpoint)
+    cfg = replace(model.ppo, rollout_steps=steps)
+    data = replace(profile.data, seed=profile.data.seed + ppo.PPO_SEED)
+    optimizer = torch.optim.Adam(model.coach.parameters(), lr=cfg.lr)
+    start = time.perf_counter()
+    batch, _, stats = ppo.rollout(model.coach, data, steps, 0, model.cfg.gamma)
+    rollout_s = time.perf_counter() - start
+    start = time.perf_counter()
+    update = ppo.update(model.coach.train(), optimizer, batch, cfg, model.cfg.gamma)
+    update_s = time.perf_counter() - start
+    n = len(batch["reward"])
+    print(f"PPO benchmark, {checkpoint} (profile {profile.name}), one thread, Roach's settings, {n} transitions")
+    print(f"  rollout: {n / rollout_s:7.1f} transitions/s over {stats['episodes']} episodes "
+          f"(mean return {stats['mean_return']:.1f}, {stats['infractions']} infractions)")
+    print(f"  update:  {update_s:7.1f} s for {update['epochs']} epoch(s) (approx. KL {update['approx_kl']:.4f})")
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.bench")
-    ap.add_argument("what", choices=["sim", "traffic", "render", "collect", "train", "deploy"])
+    ap.add_argument("what", choices=["sim", "traffic", "render", "collect", "train", "deploy", "ppo"])
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--sequence-length", type=int, default=12)
     ap.add_argument("--frames", type=int, default=None)
@@ -247,6 +276,9 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.what == "deploy":
         bench_deploy(args.checkpoint, args.steps or 100, args.sequence_length)
+        return 0
+    if args.what == "ppo":
+        bench_ppo(args.checkpoint, args.steps or 2048)
         return 0
     if args.what == "train":
         bench_train(args.profile, args.steps or 20)

@@ -28,6 +28,7 @@ from benchmark.sensors.frames import to_pixels, world_to_ego
 from benchmark.sim.expert import Expert, from_action
 from benchmark.specs.plan import expand
 from benchmark.specs.schema import load_spec
+from benchmark.train import ppo
 from benchmark.train.loop import CHECKPOINT, TrainingError, on_policy_data, seed_everything, train
 
 SPECS = Path(__file__).parent.parent / "ablations"
@@ -222,6 +223,53 @@ def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_exp
     expert = np.load(collect(episodes, tmp_path / "expert", workers=1, quiet=True) / "shard-00000" / "speed.npy")
     assert np.abs(student[:len(expert)] - expert[:len(student)]).max() > 0.5, "the student did not drive the round"
     assert train(cfg, out, data_root, quiet=True, make_driver=student_driver) == result
+
+
+def test_gae_is_the_discounted_sum_of_td_errors_within_each_episode():
+    rng = np.random.default_rng(0)
+    n, gamma, lam = 9, 0.9, 0.8
+    rewards, values, next_values = (torch.tensor(rng.normal(size=n), dtype=torch.float32) for _ in range(3))
+    ends = torch.tensor([0, 0, 1, 0, 0, 0, 1, 0, 1], dtype=torch.float32)  # three episodes
+    advantages, returns = ppo.gae(rewards, values, next_values, ends, gamma, lam)
+    delta = rewards + gamma * next_values - values  # next_values: the value of each transition's next state
+    for t in range(n):
+        end = t + int(np.argmax(ends[t:].numpy() > 0))
+        expected = sum((gamma * lam) ** (k - t) * delta[k] for k in range(t, end + 1))
+        assert advantages[t] == pytest.approx(float(expected), abs=1e-5)
+    assert torch.allclose(returns, advantages + values)
+
+
+PPO = "+model.ppo={iterations: 2, rollout_steps: 40, batch_size: 16, epochs: 2}"
+
+
+def test_the_roach_coach_fine_tunes_with_ppo_before_its_student(data_root, tmp_path):
+    """The coach drives (its own Beta samples, no camera), PPO moves its weights, then the student
+    learns from it; iterations resume whole: one more after a first equals two from the start."""
+    result = train_baseline("roach", tmp_path / "ppo", data_root, PPO)
+    assert len(result["coach_ppo"]["mean_return"]) == 2 and result["steps"] == 2
+    lines = [json.loads(line) for line in (tmp_path / "ppo" / "ppo.jsonl").read_text().splitlines()]
+    assert all(line["transitions"] >= 40 and np.isfinite(line["surrogate"]) for line in lines)
+    train_baseline("roach", tmp_path / "offline", data_root)
+    tuned, offline = (torch.load(tmp_path / d / CHECKPOINT, weights_only=False)["model"] for d in ("ppo", "offline"))
+    assert any(not torch.equal(tuned[k], offline[k]) for k in tuned if k.startswith("coach."))
+
+    cfg = compose(["profile=ci", "model=roach", *STEPS, PPO])
+    model = build_model(cfg.model, get_profile("ci").sensors)
+    data = profile_from(cfg).data
+    start = {k: v.clone() for k, v in model.coach.state_dict().items()}
+    (tmp_path / "whole").mkdir()
+    torch.manual_seed(0)
+    ppo.fine_tune(model, data, tmp_path / "whole", quiet=True)
+    whole = {k: v.clone() for k, v in model.coach.state_dict().items()}
+    model.coach.load_state_dict(start)
+    (tmp_path / "killed").mkdir()
+    torch.manual_seed(0)
+    model.ppo = replace(model.ppo, iterations=1)
+    ppo.fine_tune(model, data, tmp_path / "killed", quiet=True)  # a run killed after its first iteration
+    model.coach.load_state_dict(start)  # the process dies: what is left is ppo.pt
+    model.ppo = replace(model.ppo, iterations=2)
+    ppo.fine_tune(model, data, tmp_path / "killed", quiet=True)
+    assert all(torch.equal(whole[k], v) for k, v in model.coach.state_dict().items())
 
 
 @pytest.mark.parametrize("name, teacher", [("lbc", "teacher"), ("roach", "coach")])

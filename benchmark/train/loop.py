@@ -13,7 +13,8 @@ of its training phases ends (a teacher, then its student: each phase gets its ow
 `on_policy`, rounds in which the student drives and the expert labels (the last phases: each
 round's data is collected at its start, with the checkpoint written there, by the agent that
 `make_driver` builds from the run folder; the caller supplies it, as this loop never drives);
-`validation(batch)`, its own open-loop scores when it outputs no action (waypoints).
+`validation(batch)`, its own open-loop scores when it outputs no action (waypoints); `ppo`, RL
+fine-tuning of a teacher in the simulator at the end of its phase (Roach's coach: train/ppo.py).
 """
 
 from __future__ import annotations
@@ -39,6 +40,8 @@ from benchmark.models.losses import kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
 from benchmark.profiles import profile_from
+from benchmark.train.checkpoint import TrainingError, save_atomic
+from benchmark.train.ppo import coach_summary, fine_tune
 
 VALIDATION_FRACTION = 0.1
 CHECKPOINT = "checkpoint.pt"
@@ -64,11 +67,6 @@ class TrainConfig:
     def __post_init__(self) -> None:
         if self.event_repeat < 1:
             raise ConfigError(f"train.event_repeat must be at least 1 (1: every window once), got {self.event_repeat}")
-
-
-class TrainingError(RuntimeError):
-    """Training cannot go on (a non-finite loss, a checkpoint that cannot be written); the last
-    good checkpoint is kept."""
 
 
 def check_config(cfg: DictConfig) -> None:
@@ -142,20 +140,6 @@ def split_shards(root: Path) -> tuple[list[str], list[str]]:
     shards = json.loads((root / "manifest.json").read_text())["shards"]
     n_val = max(1, int(round(VALIDATION_FRACTION * len(shards)))) if len(shards) > 1 else 0
     return shards[: len(shards) - n_val], shards[len(shards) - n_val:]
-
-
-def save_atomic(state: dict, path: Path) -> None:
-    """Write to a temporary file, then rename: a kill or a full disk mid-write leaves the previous
-    checkpoint whole."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        with open(tmp, "wb") as f:  # through a Python file, a failed write is an OSError with its errno
-            torch.save(state, f)
-        os.replace(tmp, path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)  # a partial file would hold the space a retry needs
-        raise TrainingError(f"cannot write checkpoint {path}: {err.strerror or err}; "
-                            "the previous checkpoint, if any, is kept whole") from err
 
 
 def trim_log(path: Path, step: int) -> None:
@@ -254,7 +238,19 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     bar = tqdm(total=ends[-1], initial=step, desc="train", unit="it", disable=quiet)
     model.train()
     start = time.perf_counter()
+
+    def save_checkpoint() -> None:
+        save_atomic({"model": model.state_dict(), "optimizer": optimizer.state_dict(),
+                     "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state(), "step": step,
+                     "loss": last}, ckpt_path)
+
+    ppo = getattr(model, "ppo", None)
+    coach_pending = ppo is not None and ppo.iterations > 0 and step <= ends[0]
     while step < ends[-1]:
+        if coach_pending and step == ends[0]:  # the coach's offline phase is over: PPO in the simulator
+            fine_tune(model, profile.data, out, quiet=quiet)
+            save_checkpoint()
+            coach_pending = False
         batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, step, int(cfg.seed))], device)
         if hasattr(model, "set_progress"):
             model.set_progress(step / tcfg.steps)
@@ -284,15 +280,14 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
                                   "seconds": round(time.perf_counter() - start, 2)}) + "\n")
             log.flush()
         if step % tcfg.checkpoint_every == 0 or step in ends:
-            save_atomic({"model": model.state_dict(), "optimizer": optimizer.state_dict(),
-                         "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state(), "step": step,
-                         "loss": last}, ckpt_path)
+            save_checkpoint()
         if step in ends[first_round - 1:-1]:  # an on-policy round starts: the student drives
             data, pool, on_policy_frames = training_data(phase)
     bar.close()
     log.close()
     result = {"final_loss": last.get("total", math.nan), "steps": step,
               **({"on_policy_frames": on_policy_frames} if on_policy_frames else {}),
+              **({"coach_ppo": coach_summary(out)} if ppo is not None and ppo.iterations else {}),
               **open_loop(model, root, val_shards, window, fields, device, tcfg.precision)}
     (out / "result.json").write_text(json.dumps(result, indent=1))
     return result

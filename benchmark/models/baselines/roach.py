@@ -4,10 +4,11 @@ last control and the velocity) and outputs a Beta distribution per action and a 
 the camera agent (CILRS-like, ResNet-34) learns from the coach's action distribution (KL), its
 latent features (feature matching) and its value, beside CILRS's speed prediction.
 
-Roach's coach is trained with PPO in CARLA; ours is trained from the same expert data: the policy
-by the Beta likelihood of the expert's actions, the value by n-step temporal differences of
+Roach's coach is trained with PPO in CARLA; ours is first trained from the same expert data: the
+policy by the Beta likelihood of the expert's actions, the value by n-step temporal differences of
 Roach's reward (derived from the shards, `targets.roach_reward`), the expert being the behaviour
-policy. The coach trains for the first `teacher_share` of the steps, then the agent learns from
+policy; then, where the profile sets `ppo.iterations`, by PPO in the simulator (train/ppo.py).
+The coach trains for the first `teacher_share` of the steps, then the agent learns from
 the frozen coach, in one model and one training loop, and then in Roach's DAgger rounds
 (`on_policy`) on episodes the agent itself drove, the coach labelling its frames.
 """
@@ -32,6 +33,25 @@ EPS = 1e-3  # actions are mapped into (EPS, 1 - EPS) for the Beta likelihood
 
 
 @dataclass(frozen=True)
+class PpoConfig:
+    """PPO fine-tuning of the coach in the simulator (benchmark/train/ppo.py), after its offline
+    phase: Roach's settings (its config/agent/ppo/training/ppo.yaml), `iterations` rollouts of
+    `rollout_steps` transitions each (0: none)."""
+
+    iterations: int = 0
+    rollout_steps: int = 12288
+    batch_size: int = 256
+    epochs: int = 20
+    lr: float = 1e-5
+    gae_lambda: float = 0.9
+    clip: float = 0.2
+    entropy: float = 0.01
+    value_coef: float = 0.5
+    max_grad_norm: float = 0.5
+    target_kl: float = 0.01  # an iteration's epochs stop once the approximate KL passes 1.5 x this
+
+
+@dataclass(frozen=True)
 class RoachConfig:
     coach_channels: tuple[int, ...] = (8, 16, 32, 64, 128, 256)  # Roach's six stride-2 convolutions on the BEV
     features: int = 256  # the latent j that the agent's features are matched to
@@ -41,6 +61,7 @@ class RoachConfig:
     max_concentration: float = 50.0  # of the Beta heads (Heads)
     teacher_share: float = 0.5  # of the training steps, for the coach
     on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # rounds after the offline student
+    ppo: PpoConfig = field(default_factory=PpoConfig)  # the coach's RL fine-tuning, before its student
     feature_loss: float = 0.05
     value_loss: float = 0.001
     speed_loss: float = 0.05
@@ -117,7 +138,7 @@ class Roach(TeacherStudent, nn.Module):
 
     def __init__(self, cfg: RoachConfig, sensors) -> None:
         super().__init__()
-        self.cfg, self.teacher_share, self.on_policy = cfg, cfg.teacher_share, cfg.on_policy
+        self.cfg, self.teacher_share, self.on_policy, self.ppo = cfg, cfg.teacher_share, cfg.on_policy, cfg.ppo
         self.coach = Coach(cfg, sensors)
         self.student = Student(cfg)
 
