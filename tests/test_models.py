@@ -101,6 +101,7 @@ def test_sigma_and_observation_dropout_frequency():
     ["model.losses.image=1.0"],  # the optional image decoder
     ["+model.encoder.lift_norm=true"],  # the lifted features normalised
     ["+model.lift.ground_prior=true"],  # depth logits start at the flat-ground depth
+    ["+model.speed_input=false"],  # the speed zeroed
 ])
 def test_each_ablation_builds_and_trains_one_step(overrides):
     cfg = compose(["profile=ci"] + overrides)
@@ -120,6 +121,21 @@ def test_each_ablation_builds_and_trains_one_step(overrides):
     if "bev" in out:
         s = profile.sensors.bev.size
         assert [o.shape[-1] for o in out["bev"]["segmentation"]] == [s // 4, s // 2, s]
+
+
+@pytest.mark.parametrize("speed_input", [True, False])
+def test_the_speed_reaches_the_action_unless_switched_off(speed_input):
+    cfg = compose(["profile=ci", f"+model.speed_input={str(speed_input).lower()}"])
+    profile = profile_from(cfg)
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile.sensors).eval()
+    batch = fake_batch(profile)
+    actions = []
+    for v in (0.0, 8.0):
+        torch.manual_seed(1)  # the same posterior samples
+        with torch.no_grad():
+            actions.append(model({**batch, "speed": batch["speed"] * 0 + v})["action"])
+    assert torch.equal(actions[0], actions[1]) != speed_input
 
 
 def test_tiny_training_loss_falls():

@@ -4,7 +4,9 @@ BEV decoder, assembled; and its training losses. Each part lives in its own modu
 Ablation switches are config fields: `encoder.lift` (no 3D), `recurrent` (single frame, no
 RSSM, T = 1), `losses.kl` = 0 (no prior/posterior matching), `losses.segmentation` = 0 (no
 segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU).
-`on_policy` adds DAgger rounds after the offline training, which the paper does not have.
+`on_policy` adds DAgger rounds after the offline training, and `speed_input` = False zeroes the
+speed m_t (a probe of inertia: a car that reads its own speed learns that standing still goes on);
+the paper has neither.
 
 `route_to_policy` (our default, docs/deviations.md): the policy reads the route feature r_t beside
 [h, s], and the route encoder learns from the action loss alone (the BEV and the posterior see
@@ -44,6 +46,7 @@ class MileConfig:
     recurrent: bool = True  # False: the single-frame ablation
     squeeze: int = 1024  # spatial latents: width of the pooled vector the policy and styles see
     route_to_policy: bool = True  # policy on [h, s, r_t]; False: on [h, s] (the released code)
+    speed_input: bool = True  # False: the speed m_t is zeroed (a probe of inertia, not in the paper)
     on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # none in the paper: it learns offline
 
 
@@ -97,7 +100,8 @@ class Mile(nn.Module):
         or (N, C, h, w), and the route feature r_t (N, Cr) that the policy reads."""
         x = self.normalise(image)
         r = self.route_feature(route)
-        return self.encoder(x, r.detach() if self.cfg.route_to_policy else r, speed.float()), r
+        speed = speed.float() if self.cfg.speed_input else torch.zeros_like(speed, dtype=torch.float32)
+        return self.encoder(x, r.detach() if self.cfg.route_to_policy else r, speed), r
 
     def heads(self, latent: torch.Tensor, route: torch.Tensor, decode: bool = True) -> dict:
         """latent (N, L) or (N, 2C, h, w), route feature (N, Cr) -> action (N, 2) and, if
