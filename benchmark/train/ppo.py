@@ -77,21 +77,24 @@ def rollout(coach, data: DataConfig, steps: int, first_episode: int, gamma: floa
             inputs = coach_input(obs, previous)
             dist, value = policy(coach, inputs)
             x = dist.sample().clamp(EPS, 1 - EPS)  # torch's generator: its state travels in ppo.pt
-            action = (2 * x[0] - 1).numpy()
+            action = (2 * x[0] - 1).numpy().astype(np.float32)
             obs, reward, term, trunc, info = env.step(action)
             infraction = any(e["type"].startswith(INFRACTIONS) for e in info["events"])
             reward = TERMINAL_REWARD if infraction else reward
             end = infraction or term or trunc or frame == data.frames - 1
-            next_value = 0.0 if infraction or term else (
-                float(policy(coach, coach_input(obs, action.astype(np.float32)))[1]) if end else None)
-            for k, v in zip(keys, (*inputs, x, dist.log_prob(x).sum(-1), value)):
+            if infraction or term:
+                next_value = 0.0
+            elif end:  # cut short: bootstrap from the last state
+                next_value = float(policy(coach, coach_input(obs, action))[1])
+            else:
+                next_value = float("nan")  # the next transition's value, filled in below
+            recorded = (*inputs, x, dist.log_prob(x).sum(-1), value,
+                        torch.tensor([(1 - gamma) * reward]), torch.tensor([next_value]), torch.tensor([float(end)]))
+            for k, v in zip(keys, recorded, strict=True):
                 out[k].append(v)
-            out["reward"].append(torch.tensor([(1 - gamma) * reward]))
-            out["next_value"].append(torch.tensor([next_value if next_value is not None else np.nan]))
-            out["end"].append(torch.tensor([float(end)]))
             total += reward
             infractions += infraction
-            previous = action.astype(np.float32)
+            previous = action
             if end:
                 break
         returns.append(total)
