@@ -6,7 +6,7 @@ import pytest
 import torch
 from torch.distributions import Normal, kl_divergence
 
-from benchmark.config import compose
+from benchmark.config import ConfigError, compose
 from benchmark.data.dataset import synthetic_batch
 from benchmark.models.lift_splat import LiftConfig, LiftSplat, depth_values, ground_depth_logits, splat_reference
 from benchmark.models.losses import gaussian_kl, kl_balancing
@@ -102,6 +102,7 @@ def test_sigma_and_observation_dropout_frequency():
     ["+model.encoder.lift_norm=true"],  # the lifted features normalised
     ["+model.lift.ground_prior=true"],  # depth logits start at the flat-ground depth
     ["+model.speed_input=false"],  # the speed zeroed
+    ["+model.route_to_encoder=false"],  # the route kept out of the latent
 ])
 def test_each_ablation_builds_and_trains_one_step(overrides):
     cfg = compose(["profile=ci"] + overrides)
@@ -136,6 +137,12 @@ def test_the_speed_reaches_the_action_unless_switched_off(speed_input):
         with torch.no_grad():
             actions.append(model({**batch, "speed": batch["speed"] * 0 + v})["action"])
     assert torch.equal(actions[0], actions[1]) != speed_input
+
+
+def test_the_route_must_reach_the_policy_or_the_latent():
+    cfg = compose(["profile=ci", "model.route_to_policy=false", "+model.route_to_encoder=false"])
+    with pytest.raises(ConfigError, match="route_to_encoder=false needs model.route_to_policy=true"):
+        build_model(cfg.model, profile_from(compose(["profile=ci"])).sensors)
 
 
 def test_tiny_training_loss_falls():

@@ -5,8 +5,9 @@ Ablation switches are config fields: `encoder.lift` (no 3D), `recurrent` (single
 RSSM, T = 1), `losses.kl` = 0 (no prior/posterior matching), `losses.segmentation` = 0 (no
 segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU).
 `on_policy` adds DAgger rounds after the offline training, and `speed_input` = False zeroes the
-speed m_t (a probe of inertia: a car that reads its own speed learns that standing still goes on);
-the paper has neither.
+speed m_t (a probe of inertia: a car that reads its own speed learns that standing still goes on),
+and `route_to_encoder` = False keeps the route out of the latent (the policy reads r_t), so that
+the BEV decoder can only draw the scene from the camera; the paper has none of these.
 
 `route_to_policy` (our default, docs/deviations.md): the policy reads the route feature r_t beside
 [h, s], and the route encoder learns from the action loss alone (the BEV and the posterior see
@@ -22,6 +23,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from benchmark.config import ConfigError
 from benchmark.models.decoder import DecoderConfig, StyleDecoder
 from benchmark.models.encoder import EncoderConfig, ObservationEncoder
 from benchmark.models.lift_splat import LiftConfig
@@ -47,6 +49,11 @@ class MileConfig:
     squeeze: int = 1024  # spatial latents: width of the pooled vector the policy and styles see
     route_to_policy: bool = True  # policy on [h, s, r_t]; False: on [h, s] (the released code)
     speed_input: bool = True  # False: the speed m_t is zeroed (a probe of inertia, not in the paper)
+    route_to_encoder: bool = True  # False: the encoder's route channels zeroed (the policy still reads r_t)
+
+    def __post_init__(self) -> None:
+        if not (self.route_to_encoder or self.route_to_policy):
+            raise ConfigError("model.route_to_encoder=false needs model.route_to_policy=true: the route must reach the policy")
     on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # none in the paper: it learns offline
 
 
@@ -101,7 +108,8 @@ class Mile(nn.Module):
         x = self.normalise(image)
         r = self.route_feature(route)
         speed = speed.float() if self.cfg.speed_input else torch.zeros_like(speed, dtype=torch.float32)
-        return self.encoder(x, r.detach() if self.cfg.route_to_policy else r, speed), r
+        seen = (r.detach() if self.cfg.route_to_policy else r) if self.cfg.route_to_encoder else torch.zeros_like(r)
+        return self.encoder(x, seen, speed), r
 
     def heads(self, latent: torch.Tensor, route: torch.Tensor, decode: bool = True) -> dict:
         """latent (N, L) or (N, 2C, h, w), route feature (N, Cr) -> action (N, 2) and, if
