@@ -240,7 +240,7 @@ def bench_ppo(checkpoint: str, steps: int) -> None:
     torch.set_num_threads(1)
     model, profile, _ = load_checkpoint(checkpoint)
     cfg = replace(model.ppo, rollout_steps=steps)
-    data = replace(profile.data, seed=profile.data.seed + ppo.PPO_SEED)
+    data = ppo.ppo_episodes(profile.data)
     optimizer = torch.optim.Adam(model.coach.parameters(), lr=cfg.lr)
     start = time.perf_counter()
     batch, _, stats = ppo.rollout(model.coach, data, steps, 0, model.cfg.gamma)

@@ -138,12 +138,17 @@ def update(coach, optimizer: torch.optim.Optimizer, batch: dict[str, torch.Tenso
     return stats
 
 
-def fine_tune(model: Roach, data: DataConfig, out: Path, quiet: bool = False) -> list[dict]:
-    """Run the coach's PPO iterations not done yet (resuming from out/ppo.pt), leave the coach's
-    weights in `model`, and return every iteration's log line (also in out/ppo.jsonl)."""
+def ppo_episodes(data: DataConfig) -> DataConfig:
+    """The coach's PPO episodes: the profile's data settings on seeds the expert data has not."""
+    return replace(data, seed=data.seed + PPO_SEED)
+
+
+def fine_tune(model: Roach, data: DataConfig, out: Path, quiet: bool = False) -> None:
+    """Run the coach's PPO iterations not done yet (resuming from out/ppo.pt) and leave the coach's
+    weights in `model`; every iteration's log line goes to out/ppo.jsonl (and ppo.pt)."""
     cfg, gamma, coach = model.ppo, model.cfg.gamma, model.coach
     optimizer = torch.optim.Adam(coach.parameters(), lr=cfg.lr)
-    data = replace(data, seed=data.seed + PPO_SEED)
+    data = ppo_episodes(data)
     path = out / STATE
     state = torch.load(path, weights_only=False) if path.exists() else {"iteration": 0, "episode": 0, "log": []}
     if path.exists():
@@ -163,7 +168,6 @@ def fine_tune(model: Roach, data: DataConfig, out: Path, quiet: bool = False) ->
         if not quiet:
             print(f"coach PPO {stats['iteration']}/{cfg.iterations}: mean return {stats['mean_return']:.1f} "
                   f"over {stats['episodes']} episodes, {stats['infractions']} infractions, {stats['seconds']} s")
-    return state["log"]
 
 
 def coach_summary(out: Path) -> dict[str, list]:
