@@ -206,9 +206,9 @@ def test_each_baseline_builds_trains_and_drives_a_route(name, data_root, tmp_pat
 def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_expert_labels(name, data_root, tmp_path,
                                                                                          monkeypatch):
     """DAgger (LBC's on-policy stage, Roach's rounds; MILE's off-paper option): after the offline
-    phases the run's own student drives fresh episodes with the expert labelling, and trains on them as well; a run
-    resumed at its end collects nothing again and reports the same. Paths relative to the working
-    directory, as the runner's default cache."""
+    phases the run's own student drives fresh episodes (its commands recorded as executed) with the
+    expert labelling, and trains on them as well; a run resumed at its end collects nothing again
+    and reports the same. Paths relative to the working directory, as the runner's default cache."""
     monkeypatch.chdir(tmp_path)
     data_root, tmp_path = Path(os.path.relpath(data_root, tmp_path)), Path(".")
     out = tmp_path / "run"
@@ -219,9 +219,12 @@ def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_exp
     result = train(cfg, out, data_root, quiet=True, make_driver=student_driver)
     assert result["steps"] == 4 and len(result["on_policy_frames"]) == 1 and result["on_policy_frames"][0] >= 12
     episodes = on_policy_data(profile_from(cfg).data, model_config(cfg.model)[1].on_policy, 1)
-    student = np.load(out / "on-policy-1" / episodes.digest() / "shard-00000" / "speed.npy")
+    shard = out / "on-policy-1" / episodes.digest() / "shard-00000"
+    student = np.load(shard / "speed.npy")
     expert = np.load(collect(episodes, tmp_path / "expert", workers=1, quiet=True) / "shard-00000" / "speed.npy")
     assert np.abs(student[:len(expert)] - expert[:len(student)]).max() > 0.5, "the student did not drive the round"
+    executed, labels = np.load(shard / "executed.npy"), np.load(shard / "action.npy")
+    assert np.abs(executed - labels).max() > 0.1, "the round recorded the expert's labels as what was executed"
     assert train(cfg, out, data_root, quiet=True, make_driver=student_driver) == result
 
 

@@ -47,17 +47,17 @@ def test_kill_and_resume(tmp_path, capsys):
     assert item["image"].shape == (4, 3, 40, 104) and item["action"].shape == (4, 2)
 
 
-def test_previous_action_is_the_action_one_frame_before(tmp_path):
-    """Roach's coach reads the last control: the derived field is `action` shifted by one frame
+def test_previous_action_is_the_executed_action_one_frame_before(tmp_path):
+    """Roach's coach reads the last control: the derived field is `executed` shifted by one frame
     inside an episode, zeros at its first frame."""
     root = collect(replace(TINY, episodes=1), tmp_path, workers=1, quiet=True)
     data = SequenceDataset(root, sequence_length=4, stride=1, fields=("speed", PREVIOUS_ACTION))
     shard = next(root.glob("shard-*"))
-    action = torch.from_numpy(np.load(shard / "action.npy"))
-    assert set(data[0]) == {"speed", "action", PREVIOUS_ACTION}
-    assert torch.equal(data[0][PREVIOUS_ACTION][0], torch.zeros(2)) and torch.equal(data[0][PREVIOUS_ACTION][1:], action[:3])
-    assert torch.equal(data[5][PREVIOUS_ACTION], action[4:8]) and torch.equal(data[5]["action"], action[5:9])
-    assert action.abs().sum() > 0
+    executed = torch.from_numpy(np.load(shard / "executed.npy"))
+    assert set(data[0]) == {"speed", "executed", PREVIOUS_ACTION}
+    assert torch.equal(data[0][PREVIOUS_ACTION][0], torch.zeros(2)) and torch.equal(data[0][PREVIOUS_ACTION][1:], executed[:3])
+    assert torch.equal(data[5][PREVIOUS_ACTION], executed[4:8]) and torch.equal(data[5]["executed"], executed[5:9])
+    assert executed.abs().sum() > 0
 
 
 def test_truncated_shard_is_named(tmp_path):
@@ -69,17 +69,19 @@ def test_truncated_shard_is_named(tmp_path):
         SequenceDataset(root, sequence_length=4)
 
 
-def test_throttle_noise_perturbs_the_drive_and_options_left_off_keep_the_data_set_name(tmp_path):
-    """Acceleration pulses change what is driven (the speeds), while the steering pulses draw the
-    same sequence as without them. Options added after version 4, left at their defaults, keep the
-    name the committed records know the ci data set by."""
+def test_perturbations_are_executed_and_not_labelled_and_the_committed_records_name_this_data(tmp_path):
+    """Acceleration pulses change what is driven (the speeds) and what is executed, never the
+    label beyond the expert's reaction; without pulses the executed command is the label plus the
+    steering pulses only. The committed ci records name the data set this code collects."""
     committed = {p.name for p in Path(__file__).parent.parent.glob("results/*/ci/collect-*.json")}
     assert committed == {f"collect-{get_profile('ci').data.digest()}.json"}
     assert replace(TINY, expert_stop_headway=0.6).digest() != TINY.digest()
     noisy = replace(TINY, episodes=1, throttle_noise=1.0)
     assert noisy.digest() != TINY.digest()
-    speeds = []
+    runs = []
     for cfg in (replace(TINY, episodes=1), noisy):
         root = collect(cfg, tmp_path, workers=1, quiet=True)
-        speeds.append(np.load(next(root.glob("shard-*")) / "speed.npy"))
-    assert np.abs(speeds[0] - speeds[1]).max() > 0.3
+        runs.append({k: np.load(next(root.glob("shard-*")) / f"{k}.npy") for k in ("speed", "action", "executed")})
+    assert np.abs(runs[0]["speed"] - runs[1]["speed"]).max() > 0.3
+    assert np.array_equal(runs[0]["executed"][:, 0], runs[0]["action"][:, 0])
+    assert np.abs(runs[1]["executed"][:, 0] - runs[1]["action"][:, 0]).max() > 0.1

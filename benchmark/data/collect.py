@@ -24,7 +24,7 @@ import os
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
@@ -43,16 +43,13 @@ MIN_NORM_REWARD = 0.6
 DriverFactory = Callable[[], Callable[[dict, object], np.ndarray]]
 
 
-# Options added after version 4, hashed only off their defaults: the data sets collected before
-# them keep their names (and the runs trained on them their records).
-LATER_OPTIONS = ("throttle_noise", "throttle_noise_peak", "expert_stop_headway", "expert_stop_braking")
-
-
 @dataclass(frozen=True)
 class DataConfig:
     """What is collected; its hash names the data set, so changing any field makes a new one."""
 
-    version: int = 4  # bumped when the simulator's dynamics, the sensors or the collection change
+    # Bumped when the simulator's dynamics, the sensors or the collection change (5: each frame's
+    # executed action recorded beside the expert's label).
+    version: int = 5
     towns: tuple[str, ...] = TRAIN_TOWNS
     weathers: tuple[str, ...] = ("ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset")
     episodes: int = 64
@@ -69,9 +66,7 @@ class DataConfig:
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
     def digest(self) -> str:
-        defaults = {f.name: f.default for f in fields(self) if f.name in LATER_OPTIONS}
-        hashed = {k: v for k, v in asdict(self).items() if k not in defaults or v != defaults[k]}
-        return hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()[:12]
+        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
 def episode_settings(cfg: DataConfig, index: int) -> tuple[str, str, int]:
@@ -122,7 +117,7 @@ def collect_episode(cfg: DataConfig, index: int, root: Path, make_driver: Driver
     steering = PulseNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(seed))
     throttle = PulseNoise(cfg.throttle_noise, cfg.throttle_noise_peak, np.random.default_rng((seed, 1)))
     frames: dict[str, list[np.ndarray]] = {k: [] for k in obs}
-    frames["action"] = []
+    frames["action"], frames["executed"] = [], []  # the expert's label; what the car was commanded
     collided, steps = False, 0
     info: dict = {}
     for steps in range(1, cfg.frames + 1):
@@ -134,6 +129,7 @@ def collect_episode(cfg: DataConfig, index: int, root: Path, make_driver: Driver
             executed = np.clip(action + np.array([throttle(), steering()], dtype=np.float32), -1, 1)
         else:
             executed = np.asarray(driver(obs, env.unwrapped), dtype=np.float32)
+        frames["executed"].append(executed)
         obs, _, term, trunc, info = env.step(executed)
         collided |= any(e["type"].startswith("collision") for e in info["events"])
         if term or trunc:

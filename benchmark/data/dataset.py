@@ -14,8 +14,10 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-FIELDS = ("image", "route_map", "speed", "action", "bev", "centre", "offset", "lidar")
-PREVIOUS_ACTION = "previous_action"  # derived: each frame's previous action (zeros at an episode's start)
+# "action" is the expert's label, "executed" what the car was commanded: they differ where the
+# collection perturbed the command, or a learned agent drove (on-policy rounds).
+FIELDS = ("image", "route_map", "speed", "action", "executed", "bev", "centre", "offset", "lidar")
+PREVIOUS_ACTION = "previous_action"  # derived: the action executed at the frame before (zeros at an episode's start)
 
 
 class ShardError(RuntimeError):
@@ -46,7 +48,7 @@ class SequenceDataset(Dataset):
         root = Path(root)
         manifest = json.loads((root / "manifest.json").read_text())
         self.previous = PREVIOUS_ACTION in fields
-        stored = tuple(dict.fromkeys(f for f in (*fields, "action") if f != PREVIOUS_ACTION)) if self.previous else fields
+        stored = tuple(dict.fromkeys(f for f in (*fields, "executed") if f != PREVIOUS_ACTION)) if self.previous else fields
         self.shards = [load_shard(root / name, stored) for name in (shards or manifest["shards"])]
         self.T = sequence_length
         stride = stride or sequence_length
@@ -76,10 +78,10 @@ class SequenceDataset(Dataset):
                 window = window.permute(0, 3, 1, 2)  # (T, H, W, 3) -> (T, 3, H, W)
             out[name] = window
         if self.previous:
-            action = self.shards[k]["action"]
-            before = np.array(action[max(start - 1, 0):start + self.T - 1])
+            executed = self.shards[k]["executed"]
+            before = np.array(executed[max(start - 1, 0):start + self.T - 1])
             if start == 0:
-                before = np.concatenate([np.zeros_like(action[:1]), before])
+                before = np.concatenate([np.zeros_like(executed[:1]), before])
             out[PREVIOUS_ACTION] = torch.from_numpy(before)
         return out
 
@@ -93,6 +95,7 @@ def synthetic_batch(sensors, batch: int, sequence_length: int, seed: int = 0) ->
     return {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
             "route_map": torch.randint(0, 255, (B, T, r, r), generator=g, dtype=torch.uint8),
             "speed": torch.rand(B, T, 1, generator=g) * 6, "action": torch.rand(B, T, 2, generator=g) * 2 - 1,
+            "executed": torch.rand(B, T, 2, generator=g) * 2 - 1,
             "bev": torch.randint(0, 8, (B, T, s, s), generator=g, dtype=torch.uint8),
             "centre": torch.randint(0, 255, (B, T, s, s), generator=g, dtype=torch.uint8),
             "offset": torch.randint(-4, 4, (B, T, 2, s, s), generator=g, dtype=torch.int8)}

@@ -129,7 +129,12 @@ class Mile(nn.Module):
 
     # ---------------------------------------------------------------- training
     def forward(self, batch: dict[str, torch.Tensor]) -> dict:
-        """batch: image (B, T, 3, H, W), route_map (B, T, R, R), speed (B, T, 1), action (B, T, 2)."""
+        """batch: image (B, T, 3, H, W), route_map (B, T, R, R), speed (B, T, 1), executed (B, T, 2).
+
+        The world model transitions with the action the car executed (the dynamics it observed),
+        the policy learns the expert's label: the two differ where the collection perturbed the
+        command or the model drove, and a label fed back as the previous action would let the
+        policy copy it (its own action is what it gets in closed loop)."""
         B, T = batch["image"].shape[:2]
         emb, route = self.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
                                 batch["speed"].flatten(0, 1))  # (B*T, E), (B*T, Cr)
@@ -138,7 +143,7 @@ class Mile(nn.Module):
             latent = emb
         else:
             emb_t = emb.view(B, T, *emb.shape[1:]).transpose(0, 1)  # (T, B, E)
-            actions = batch["action"].transpose(0, 1).float()  # (T, B, 2)
+            actions = batch["executed"].transpose(0, 1).float()  # (T, B, 2)
             rollout = self.rssm(emb_t, actions, dropout=self.training)
             out["prior"], out["posterior"] = rollout.prior, rollout.posterior
             latent = self.latent(rollout.h, rollout.s).transpose(0, 1).flatten(0, 1)  # (B*T, L)
