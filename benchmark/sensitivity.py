@@ -2,7 +2,8 @@
 and embedding depend on.
 
 A world model that drives from the route map alone scores like a lane keeper, and its validation
-L1 does not show it. Here each input (camera image, route map, speed) is blanked in turn on the
+L1 does not show it, nor one that copies its previous action (the RSSM's a_{t-1}, `executed`).
+Here each input (camera image, route map, speed, previous actions) is blanked in turn on the
 run's held-out windows, and the mean change of the acceleration and steering outputs is printed
 beside their spread over the windows, with the change of the embedding x_t relative to its spread;
 and, for a lifting encoder, the scale of the lifted camera features against the route channels
@@ -26,7 +27,7 @@ from benchmark.data.dataset import FIELDS, SequenceDataset  # noqa: E402
 from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
 from benchmark.train.loop import collate, sequence_length, split_shards  # noqa: E402
 
-INPUTS = ("image", "route_map", "speed")
+INPUTS = ("image", "route_map", "speed", "executed")
 
 
 def embedding(model, batch: dict[str, torch.Tensor]) -> torch.Tensor:

@@ -128,8 +128,10 @@ def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, caps
 
     assert main(["--checkpoint", str(uninterrupted), "--windows", "8"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    rows = {line.split()[0]: line.split()[1:] for line in lines[2:6]}
-    assert lines[6].startswith("lifted features mean")
-    assert set(rows) == {"image", "route_map", "speed", "(spread)"}
+    rows = {line.split()[0]: line.split()[1:] for line in lines[2:7]}
+    assert lines[7].startswith("lifted features mean")
+    assert set(rows) == {"image", "route_map", "speed", "executed", "(spread)"}
     assert float(rows["image"][2]) > 0.01  # the encoder reads the camera: blanking it moves x_t
+    assert float(rows["executed"][2]) == 0  # the previous actions enter the RSSM, not the embedding
+    assert float(rows["executed"][0]) > 0  # ... and move the action through it
     assert all(float(v) >= 0 for v in rows["image"] + rows["route_map"] + rows["speed"])
