@@ -6,8 +6,9 @@ L1 does not show it, nor one that copies its previous action (the RSSM's a_{t-1}
 Here each input (camera image, route map, speed, previous actions) is blanked in turn on the
 run's held-out windows, and the mean change of the acceleration and steering outputs is printed
 beside their spread over the windows, with the change of the embedding x_t relative to its spread;
-and, for a lifting encoder, the scale of the lifted camera features against the route channels
-they are concatenated with, and the entropy of the depth distribution.
+the action L1 of a policy that copies its previous executed action, beside the model's; and, for
+a lifting encoder, the scale of the lifted camera features against the route channels they are
+concatenated with, and the entropy of the depth distribution.
 """
 
 from __future__ import annotations
@@ -48,6 +49,17 @@ def sensitivity(model, batch: dict[str, torch.Tensor]) -> dict[str, dict[str, fl
             out[name] = {"acceleration": float(change[0]), "steering": float(change[1]),
                          "embedding": float((embedding(model, blank) - x).abs().mean() / scale)}
     return out
+
+
+def copy_error(model, batch: dict[str, torch.Tensor]) -> dict[str, float]:
+    """Action L1 (summed over the two components) on the frames after each window's first: of a
+    policy that copies the previous executed action, and of the model."""
+    with torch.no_grad():
+        B, T = batch["action"].shape[:2]
+        action = model(batch)["action"].float().view(B, T, 2)[:, 1:]
+    label = batch["action"][:, 1:].float()
+    return {"copy": float((batch["executed"][:, :-1].float() - label).abs().sum(-1).mean()),
+            "model": float((action - label).abs().sum(-1).mean())}
 
 
 def lift_statistics(model, batch: dict[str, torch.Tensor]) -> dict[str, float] | None:
@@ -93,6 +105,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, row in result.items():
         print(f"  {name:14s} {row['acceleration']:15.4f} {row['steering']:11.4f} {row['embedding']:12.3f}")
     print(f"  {'(spread)':14s} {spread['acceleration']:15.4f} {spread['steering']:11.4f}")
+    copy = copy_error(model, batch)
+    print(f"action L1 after each window's first frame: copying the previous executed action {copy['copy']:.4f}, "
+          f"the model {copy['model']:.4f}")
     lift = lift_statistics(model, batch)
     if lift:
         print(f"lifted features mean |.| {lift['lifted']:.4f}, route channels {lift['route']:.4f}; depth entropy "

@@ -129,7 +129,8 @@ def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, caps
     assert main(["--checkpoint", str(uninterrupted), "--windows", "8"]) == 0
     lines = capsys.readouterr().out.splitlines()
     rows = {line.split()[0]: line.split()[1:] for line in lines[2:7]}
-    assert lines[7].startswith("lifted features mean")
+    assert lines[7].startswith("action L1 after each window's first frame: copying")
+    assert lines[8].startswith("lifted features mean")
     assert set(rows) == {"image", "route_map", "speed", "executed", "(spread)"}
     assert float(rows["image"][2]) > 0.01  # the encoder reads the camera: blanking it moves x_t
     assert float(rows["executed"][2]) == 0  # the previous actions enter the RSSM, not the embedding
