@@ -50,11 +50,11 @@ class MileConfig:
     route_to_policy: bool = True  # policy on [h, s, r_t]; False: on [h, s] (the released code)
     speed_input: bool = True  # False: the speed m_t is zeroed (a probe of inertia, not in the paper)
     route_to_encoder: bool = True  # False: the encoder's route channels zeroed (the policy still reads r_t)
+    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # none in the paper: it learns offline
 
     def __post_init__(self) -> None:
         if not (self.route_to_encoder or self.route_to_policy):
             raise ConfigError("model.route_to_encoder=false needs model.route_to_policy=true: the route must reach the policy")
-    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # none in the paper: it learns offline
 
 
 class Mile(nn.Module):
@@ -108,7 +108,9 @@ class Mile(nn.Module):
         x = self.normalise(image)
         r = self.route_feature(route)
         speed = speed.float() if self.cfg.speed_input else torch.zeros_like(speed, dtype=torch.float32)
-        seen = (r.detach() if self.cfg.route_to_policy else r) if self.cfg.route_to_encoder else torch.zeros_like(r)
+        seen = r.detach() if self.cfg.route_to_policy else r  # what the encoder's route channels get
+        if not self.cfg.route_to_encoder:
+            seen = torch.zeros_like(r)
         return self.encoder(x, seen, speed), r
 
     def heads(self, latent: torch.Tensor, route: torch.Tensor, decode: bool = True) -> dict:
