@@ -165,16 +165,16 @@ def bench_collect(profile_name: str, episodes: int, frames: int) -> None:
     print(f"  speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
 
 
-def bench_train(profile_name: str, steps: int) -> None:
+def bench_train(profile_name: str, steps: int, precision: str | None) -> None:
     import torch
 
     from benchmark.config import compose
     from benchmark.data.dataset import synthetic_batch
     from benchmark.models.registry import build_model
     from benchmark.profiles import profile_from
-    from benchmark.train.loop import TrainConfig, autocast, optimizer_for
+    from benchmark.train.loop import TrainConfig, autocast, optimizer_for, resolve_precision
 
-    cfg = compose([f"profile={profile_name}"])
+    cfg = compose([f"profile={profile_name}"] + ([f"train.precision={precision}"] if precision else []))
     profile = profile_from(cfg)
     tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
     torch.set_num_threads(tcfg.threads)
@@ -201,7 +201,7 @@ def bench_train(profile_name: str, steps: int) -> None:
     rate = steps / (time.perf_counter() - start)
     params = sum(p.numel() for p in model.parameters()) / 1e6
     print(f"train benchmark, profile {profile_name}: MILE {params:.1f}M parameters, batch {B} x {T} frames of "
-          f"{h}x{w}, BEV {b}x{b}, {tcfg.precision}, {tcfg.threads} threads")
+          f"{h}x{w}, BEV {b}x{b}, {resolve_precision(tcfg.precision, torch.device('cpu'))}, {tcfg.threads} threads")
     print(f"  {rate:6.2f} it/s, {rate * B * T:7.1f} samples/s")
 
 
@@ -266,6 +266,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=None, help="default: sim 400, train 20, deploy 100")
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")
+    ap.add_argument("--precision", default=None, help="train: instead of the profile's train.precision (auto, bf16, fp32)")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
     if args.what == "render":
@@ -281,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         bench_ppo(args.checkpoint, args.steps or 2048)
         return 0
     if args.what == "train":
-        bench_train(args.profile, args.steps or 20)
+        bench_train(args.profile, args.steps or 20, args.precision)
         return 0
     if args.what == "traffic":
         bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))

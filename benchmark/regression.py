@@ -5,7 +5,8 @@ python -m benchmark.regression [--update] [--reference DIR] [--keep DIR] [--max-
 
 Every unit of SPECS (seeds SEEDS) runs from scratch in its own temporary records and cache folders
 (expert data collection included, so the simulator and sensors are exercised too), then each
-metric of TOLERANCES is compared with results/reference/ci/<spec>.json, unit by unit. A metric
+metric of TOLERANCES is compared with results/reference/ci/<kernels>/<spec>.json, unit by unit,
+where <kernels> is the CPU kernel family torch runs on (`kernels()`: avx2, avx512). A metric
 out of tolerance, missing on either side, or a unit only one side has, fails the check (exit 1)
 with a table of what moved; a missing reference exits 2. `--update` rewrites the reference from
 the fresh run (after an intended change, e.g. of MILE's default config) and prints what changed.
@@ -61,7 +62,8 @@ class Tolerance:
 # every episode, training is fp32 on one thread with seeded batches (benchmark/train/loop.py), and
 # closed-loop driving replays the same world with the same weights; two fresh runs on this machine
 # agree bit for bit (measured), so the slack only absorbs last-digit float differences, never a
-# real change. A different CPU or torch build than .ci/constraints.txt may need `--update`.
+# real change. Across CPU kernel families they do not (`kernels()`), hence one reference per
+# family; a torch build other than .ci/constraints.txt may need `--update`.
 # Not compared: inference_hz (wall-clock, depends on the machine and its load) and steps (fixed by
 # the config, which the unit's hash pins).
 TOLERANCES: dict[str, Tolerance] = {
@@ -88,6 +90,17 @@ TOLERANCES: dict[str, Tolerance] = {
     "pedestrian_collision_per_km": Tolerance(1e-6, unit="/km"),
     "bev_iou": Tolerance(1e-6, 1e-4, "IoU"),  # decoded while driving, in specs with eval.bev_iou
 }
+
+
+def kernels() -> str:
+    """The CPU kernel family torch dispatches to (avx2, avx512, ...). fp32 convolutions round
+    differently in each, and 150 steps of a tiny model at lr 1e-3 carry the last digits into other
+    weights and other closed-loop rollouts: an AVX2 machine against the AVX-512 reference moved 133
+    of 196 metrics (DS by up to 27 points) while its collections matched. So each family keeps
+    its own reference, and two runs within one family agree."""
+    import torch
+
+    return torch.backends.cpu.get_cpu_capability().lower().replace(" ", "-")
 
 
 class RegressionError(RuntimeError):
@@ -293,8 +306,8 @@ def parser() -> argparse.ArgumentParser:
 
     ap = argparse.ArgumentParser(prog="python -m benchmark.regression", description=__doc__.splitlines()[0])
     ap.add_argument("--update", action="store_true", help="rewrite the reference from the fresh run")
-    ap.add_argument("--reference", type=Path, default=REPO / "results" / "reference" / PROFILE,
-                    help="reference folder (default results/reference/ci)")
+    ap.add_argument("--reference", type=Path, default=REPO / "results" / "reference" / PROFILE / kernels(),
+                    help=f"reference folder (default results/reference/ci/{kernels()}: this CPU's kernel family)")
     ap.add_argument("--keep", type=Path, default=None,
                     help="run in this (new or empty) folder and keep its records and checkpoints (default: a temporary one)")
     ap.add_argument("--max-parallel", type=int, default=usable_cores(), help="jobs at once (default: the cores this process may use)")

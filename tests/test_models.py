@@ -14,6 +14,7 @@ from benchmark.models.registry import build_model
 from benchmark.models.rssm import Gaussian, Rssm, RssmConfig
 from benchmark.profiles import profile_from
 from benchmark.sensors.camera import CameraConfig, extrinsics, intrinsics, project
+from benchmark.train.loop import autocast
 
 
 def fake_batch(profile, B=2, T=3, seed=0):
@@ -172,7 +173,7 @@ def test_one_training_step_of_the_paper_profile():
     assert sum(p.numel() for p in model.parameters()) > 80e6
     batch = fake_batch(profile, B=1, T=2)
     opt = torch.optim.AdamW(model.parameters(), 1e-4)
-    with torch.autocast("cpu", dtype=torch.bfloat16):
+    with autocast(torch.device("cpu"), "auto"):  # bf16 where the CPU has it, as training
         losses = model.losses(batch)
     losses["total"].backward()
     opt.step()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -16,7 +17,7 @@ from benchmark.specs.paths import REPO, SPECS_DIR
 from benchmark.specs.plan import expand
 from benchmark.specs.schema import load_spec
 
-REFERENCE = REPO / "results" / "reference" / regression.PROFILE
+REFERENCES = REPO / "results" / "reference" / regression.PROFILE
 
 
 def snap(spec: str = "components", **metrics: float) -> dict:
@@ -157,16 +158,18 @@ def test_snapshot_keeps_compared_metrics_and_names_collections_by_position(tmp_p
     assert all(u["metrics"] == {"driving_score": 50.0} for n, u in data["units"].items() if n.startswith("evaluate"))
 
 
+@pytest.mark.parametrize("kernels", sorted(p.name for p in REFERENCES.iterdir()))
 @pytest.mark.parametrize("spec", regression.SPECS)
-def test_the_committed_reference_covers_every_unit_of_the_check(spec):
-    """The committed reference was made from this spec and seeds: the same units, every metric
-    with a tolerance (a spec edit that adds or drops units needs `--update`)."""
-    ref = json.loads((REFERENCE / f"{spec}.json").read_text())
+def test_the_committed_reference_covers_every_unit_of_the_check(spec, kernels):
+    """Each committed reference (one per CPU kernel family) was made from this spec and seeds: the
+    same units, every metric with a tolerance (a spec edit that adds or drops units needs `--update`)."""
+    ref = json.loads((REFERENCES / kernels / f"{spec}.json").read_text())
     plan = expand(load_spec(SPECS_DIR / f"{spec}.yaml"), regression.PROFILE, regression.SEEDS)
     assert ref["spec"] == spec and ref["seeds"] == list(regression.SEEDS) and ref["git"]["commit"]
     assert list(ref["units"]) == [regression.label(plan, u) for u in plan.all()]
     assert all(set(u["metrics"]) <= set(TOLERANCES) and u["metrics"] for u in ref["units"].values())
 
 
-def test_the_reference_folder_is_in_the_repository():
-    assert REFERENCE == Path(regression.parser().get_default("reference"))
+def test_the_reference_folder_is_in_the_repository_per_kernel_family():
+    assert REFERENCES / regression.kernels() == Path(regression.parser().get_default("reference"))
+    assert re.fullmatch(r"[a-z0-9-]+", regression.kernels())

@@ -20,7 +20,7 @@ from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route
 from benchmark.profiles import profile_from
 from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config,
-                                  sampling_pool, train)
+                                  resolve_precision, sampling_pool, train)
 
 STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=2", "data.episodes=4", "data.frames=30"]
 
@@ -76,6 +76,19 @@ def test_speed_change_windows_are_drawn_event_repeat_times(data_root, uninterrup
     assert sorted(batch_indices(pool, len(pool), 0, 0)) == sorted(pool)  # an epoch is the pool, shuffled
     with pytest.raises(ConfigError, match="event_repeat"):
         check_config(compose(["profile=ci", "+train.event_repeat=0"]))  # before any data is collected
+
+
+def test_auto_precision_is_bf16_where_the_cpu_computes_it_natively():
+    """Read against the kernel's CPU flags: an AVX2-only CPU emulates bf16 (8x slower than fp32 for
+    small MILE), one with AVX-512 BF16 or AMX runs it natively."""
+    flags = set(next(line for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("flags")).split(":")[1].split())
+    native = bool(flags & {"avx512_bf16", "amx_bf16"})
+    cpu = torch.device("cpu")
+    assert resolve_precision("auto", cpu) == ("bf16" if native else "fp32")
+    assert [resolve_precision(p, cpu) for p in ("bf16", "fp32")] == ["bf16", "fp32"]
+    with pytest.raises(ConfigError, match="train.precision must be one of auto, bf16, fp16, fp32, got 'fp8'"):
+        check_config(compose(["profile=ci", "train.precision=fp8"]))
 
 
 def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrupted, monkeypatch):

@@ -1,5 +1,6 @@
-"""The training loop, in one place: data, model, AdamW + OneCycleLR, bf16 autocast, gradient
-clipping, a JSONL metrics log, atomic checkpoints, resume after a kill, and open-loop metrics.
+"""The training loop, in one place: data, model, AdamW + OneCycleLR, bf16 autocast where the
+hardware has it, gradient clipping, a JSONL metrics log, atomic checkpoints, resume after a kill,
+and open-loop metrics.
 
 Runs are deterministic on CPU for a seed: batches are drawn from a generator seeded by (seed,
 epoch), so a resumed run sees exactly the batches an uninterrupted run would, and the RNG
@@ -49,6 +50,9 @@ EVENT_ACCELERATION = 0.5  # m/s^2 between two frames: a window where the expert 
 ROUND_SEED = 7919  # on-policy round r drives the episodes of data seed + r x this: routes the expert data has not
 
 
+PRECISIONS = ("auto", "bf16", "fp16", "fp32")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     steps: int = 50000
@@ -58,13 +62,15 @@ class TrainConfig:
     weight_decay: float = 0.01
     pct_start: float = 0.2
     grad_clip: float = 5.0
-    precision: str = "bf16"  # bf16 | fp32 on CPU; fp16 | bf16 | fp32 on GPU
+    precision: str = "auto"  # auto | bf16 | fp32 on CPU; auto | fp16 | bf16 | fp32 on GPU (resolve_precision)
     log_every: int = 50
     checkpoint_every: int = 1000
     threads: int = 2
     event_repeat: int = 1  # windows where the speed changes (speed_events) are drawn this often per epoch
 
     def __post_init__(self) -> None:
+        if self.precision not in PRECISIONS:
+            raise ConfigError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         if self.event_repeat < 1:
             raise ConfigError(f"train.event_repeat must be at least 1 (1: every window once), got {self.event_repeat}")
 
@@ -128,7 +134,19 @@ def collate(items: list[dict[str, torch.Tensor]], device: torch.device) -> dict[
     return {k: torch.stack([it[k] for it in items]).to(device) for k in items[0]}
 
 
+def resolve_precision(precision: str, device: torch.device) -> str:
+    """`auto`: bf16 where the hardware computes it natively (a CPU with AVX-512 BF16 or AMX, a GPU
+    that supports it), else fp32 on a CPU and fp16 on an older GPU. Without native bf16, oneDNN
+    emulates it: a small MILE step on an AVX2-only CPU took 7.7 s in bf16 and 0.92 s in fp32."""
+    if precision != "auto":
+        return precision
+    if device.type == "cuda":
+        return "bf16" if torch.cuda.is_bf16_supported() else "fp16"
+    return "bf16" if torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported() else "fp32"
+
+
 def autocast(device: torch.device, precision: str):
+    precision = resolve_precision(precision, device)
     if precision == "fp32":
         return torch.autocast(device.type, enabled=False)
     dtype = torch.float16 if precision == "fp16" else torch.bfloat16
@@ -219,7 +237,8 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards)
         return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz), on_policy_frames
 
-    scaler = torch.amp.GradScaler(device.type, enabled=tcfg.precision == "fp16" and device.type == "cuda")
+    precision = resolve_precision(tcfg.precision, device)
+    scaler = torch.amp.GradScaler(device.type, enabled=precision == "fp16" and device.type == "cuda")
     last = {}
     ckpt_path = out / CHECKPOINT
     ckpt = torch.load(ckpt_path, map_location=device, weights_only=False) if ckpt_path.exists() else None
@@ -235,7 +254,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     data, pool, on_policy_frames = training_data(phase)
     trim_log(out / "metrics.jsonl", step)
     log = open(out / "metrics.jsonl", "a")
-    bar = tqdm(total=ends[-1], initial=step, desc="train", unit="it", disable=quiet)
+    bar = tqdm(total=ends[-1], initial=step, desc=f"train ({precision})", unit="it", disable=quiet)
     model.train()
     start = time.perf_counter()
 
@@ -254,7 +273,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, step, int(cfg.seed))], device)
         if hasattr(model, "set_progress"):
             model.set_progress(step / tcfg.steps)
-        with autocast(device, tcfg.precision):
+        with autocast(device, precision):
             losses = model.losses(batch)
         total = losses["total"]
         if not torch.isfinite(total):
@@ -288,7 +307,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     result = {"final_loss": last.get("total", math.nan), "steps": step,
               **({"on_policy_frames": on_policy_frames} if on_policy_frames else {}),
               **({"coach_ppo": coach_summary(out)} if ppo is not None and ppo.iterations else {}),
-              **open_loop(model, root, val_shards, window, fields, device, tcfg.precision)}
+              **open_loop(model, root, val_shards, window, fields, device, precision)}
     (out / "result.json").write_text(json.dumps(result, indent=1))
     return result
 

@@ -1,4 +1,4 @@
-# AdamW (no decay on biases and norms), OneCycleLR, bf16 autocast on CPU (REFERENCE 2, 5).
+# AdamW (no decay on biases and norms), OneCycleLR, bf16 autocast where the hardware has it (REFERENCE 2, 5).
 steps: 50000
 batch_size: 64
 sequence_length: 12
@@ -6,7 +6,7 @@ lr: 1.0e-4
 weight_decay: 0.01
 pct_start: 0.2
 grad_clip: 5.0
-precision: bf16  # bf16 | fp32 (CPU); fp16/bf16 on GPU
+precision: auto  # bf16 where the CPU or GPU computes it natively, else fp32 (CPU) or fp16 (GPU); or bf16 | fp16 | fp32
 log_every: 50
 checkpoint_every: 1000
 threads: 2
