@@ -142,7 +142,8 @@ def resolve_precision(precision: str, device: torch.device) -> str:
         return precision
     if device.type == "cuda":
         return "bf16" if torch.cuda.is_bf16_supported() else "fp16"
-    return "bf16" if torch.cpu._is_avx512_bf16_supported() or torch.cpu._is_amx_tile_supported() else "fp32"
+    native = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")  # private; an older torch lacks them
+    return "bf16" if any(getattr(torch.cpu, name, lambda: False)() for name in native) else "fp32"
 
 
 def autocast(device: torch.device, precision: str):
