@@ -9,7 +9,7 @@ from torch.distributions import Normal, kl_divergence
 from benchmark.config import ConfigError, compose
 from benchmark.data.dataset import synthetic_batch
 from benchmark.models.lift_splat import LiftConfig, LiftSplat, depth_values, ground_depth_logits, splat_reference
-from benchmark.models.losses import gaussian_kl, kl_balancing
+from benchmark.models.losses import LossConfig, action_loss, gaussian_kl, kl_balancing
 from benchmark.models.registry import build_model
 from benchmark.models.rssm import Gaussian, Rssm, RssmConfig
 from benchmark.profiles import profile_from
@@ -77,6 +77,17 @@ def test_kl_matches_torch_distributions():
     kl_divergence(Normal(ref_p, p.sigma), Normal(ref_q, q.sigma)).sum(-1).mean().backward()
     assert torch.allclose(mu_q.grad, 0.75 * ref_q.grad, atol=1e-6)
     assert torch.allclose(mu_p.grad, 0.25 * ref_p.grad, atol=1e-6)
+
+
+def test_start_weight_counts_the_frames_that_leave_a_stop():
+    """Frame 0 stands and its label accelerates (it leaves a stop); frame 1 cruises; frame 2 stands
+    and brakes: only frame 0 is weighted."""
+    target = torch.tensor([[0.3, 0.1], [0.3, 0.0], [-0.2, 0.0]])
+    speed = torch.tensor([0.0, 3.0, 0.0])
+    action = torch.zeros(3, 2)
+    assert float(action_loss(action, target, speed, LossConfig())) == pytest.approx((0.4 + 0.3 + 0.2) / 3)
+    weighted = action_loss(action, target, speed, LossConfig(start_weight=5.0))
+    assert float(weighted) == pytest.approx((5 * 0.4 + 0.3 + 0.2) / 7)
 
 
 def test_sigma_and_observation_dropout_frequency():

@@ -23,6 +23,23 @@ class LossConfig:
     kl: float = 1e-3
     kl_balancing: float = 0.75
     image: float = 0.0  # the optional image decoder's L1 reconstruction
+    # Off the paper (1 = off): the action loss of the frames where the ego stands and the label
+    # accelerates (leaving a stop) times this; such frames are few, and a model that copies its
+    # previous action fits every other frame by staying stopped (docs/deviations.md).
+    start_weight: float = 1.0
+    start_speed: float = 0.5  # m/s: below it the ego counts as standing
+
+
+def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
+    """L1 per component, summed (throttle/brake and steering are two terms in the released code),
+    averaged over the frames with the leaving-a-stop frames weighted: action, target (N, 2) with
+    the acceleration first, speed (N,) m/s."""
+    l1 = (action.float() - target).abs().sum(-1)  # (N,)
+    if cfg.start_weight == 1.0:
+        return l1.mean()
+    starts = (speed < cfg.start_speed) & (target[:, 0] > 0)
+    weight = torch.where(starts, cfg.start_weight, 1.0)
+    return (l1 * weight).sum() / weight.sum()
 
 
 def gaussian_kl(p: Gaussian, q: Gaussian) -> torch.Tensor:

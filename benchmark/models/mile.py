@@ -6,8 +6,9 @@ RSSM, T = 1), `losses.kl` = 0 (no prior/posterior matching), `losses.segmentatio
 segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU).
 `on_policy` adds DAgger rounds after the offline training, and `speed_input` = False zeroes the
 speed m_t (a probe of inertia: a car that reads its own speed learns that standing still goes on),
-and `route_to_encoder` = False keeps the route out of the latent (the policy reads r_t), so that
-the BEV decoder can only draw the scene from the camera; the paper has none of these.
+`route_to_encoder` = False keeps the route out of the latent (the policy reads r_t), so that
+the BEV decoder can only draw the scene from the camera, and `losses.start_weight` weights the
+action loss of the frames that leave a stop; the paper has none of these.
 
 `route_to_policy` (our default, docs/deviations.md): the policy reads the route feature r_t beside
 [h, s], and the route encoder learns from the action loss alone (the BEV and the posterior see
@@ -27,7 +28,7 @@ from benchmark.config import ConfigError
 from benchmark.models.decoder import DecoderConfig, StyleDecoder
 from benchmark.models.encoder import EncoderConfig, ObservationEncoder
 from benchmark.models.lift_splat import LiftConfig
-from benchmark.models.losses import LossConfig, bev_losses, kl_balancing
+from benchmark.models.losses import LossConfig, action_loss, bev_losses, kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.policy import Policy
 from benchmark.models.rssm import Rssm, RssmConfig
@@ -156,8 +157,7 @@ class Mile(nn.Module):
         cfg = self.cfg.losses
         out = self(batch)
         target = batch["action"].flatten(0, 1).float()
-        # L1 per component, summed (throttle/brake and steering are two terms in the released code).
-        losses = {"action": (out["action"].float() - target).abs().sum(-1).mean()}
+        losses = {"action": action_loss(out["action"], target, batch["speed"].flatten(0, 1)[:, 0].float(), cfg)}
         if "bev" in out:
             bev = bev_losses(out["bev"], batch["bev"].flatten(0, 1).long(), batch["centre"].flatten(0, 1).float() / 255.0,
                              batch["offset"].flatten(0, 1).float(), cfg)
