@@ -137,7 +137,8 @@ def collate(items: list[dict[str, torch.Tensor]], device: torch.device) -> dict[
 def resolve_precision(precision: str, device: torch.device) -> str:
     """`auto`: bf16 where the hardware computes it natively (a CPU with AVX-512 BF16 or AMX, a GPU
     that supports it), else fp32 on a CPU and fp16 on an older GPU. Without native bf16, oneDNN
-    emulates it: a small MILE step on an AVX2-only CPU took 7.7 s in bf16 and 0.92 s in fp32."""
+    emulates it: a small MILE step on an AVX2-only CPU took 7.7 s in bf16 and 0.90 s in fp32
+    (python -m benchmark.bench train --profile small [--precision bf16])."""
     if precision != "auto":
         return precision
     if device.type == "cuda":
