@@ -94,7 +94,8 @@ class Mile(nn.Module):
 
     # ---------------------------------------------------------------- parts
     def phase_ends(self, steps: int) -> list[int]:
-        """One offline phase, then each on-policy round's (docs/deviations.md: a probe, off by default)."""
+        """One offline phase, then each on-policy round's (docs/deviations.md: three rounds on the
+        small profile, none on the others)."""
         return [steps, *self.on_policy.ends(steps)]
 
     def normalise(self, image: torch.Tensor) -> torch.Tensor:
