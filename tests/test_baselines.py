@@ -228,6 +228,21 @@ def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_exp
     assert train(cfg, out, data_root, quiet=True, make_driver=student_driver) == result
 
 
+def test_a_finished_run_given_a_round_goes_on_as_the_run_planned_with_it(data_root, tmp_path, monkeypatch):
+    """More on-policy rounds for a finished run (resumed with them): it switches to the round's own
+    OneCycle where the planned run does, and ends with the planned run's loss."""
+    monkeypatch.chdir(tmp_path)
+    data_root = Path(os.path.relpath(data_root, tmp_path))
+    mile = ["profile=ci", "model=mile", *STEPS]
+    one_round = ["+model.on_policy.rounds=1", "+model.on_policy.episodes=1", "+model.on_policy.steps=2"]
+    planned = train(compose([*mile, *one_round]), Path("planned"), data_root, quiet=True, make_driver=student_driver)
+    offline = train(compose(mile), Path("extended"), data_root, quiet=True)
+    extended = train(compose([*mile, *one_round]), Path("extended"), data_root, quiet=True, make_driver=student_driver)
+    assert offline["steps"] == 2 and extended["steps"] == planned["steps"] == 4
+    assert extended["on_policy_frames"] == planned["on_policy_frames"]
+    assert extended["final_loss"] == pytest.approx(planned["final_loss"], abs=1e-5)
+
+
 def test_gae_is_the_discounted_sum_of_td_errors_within_each_episode():
     rng = np.random.default_rng(0)
     n, gamma, lam = 9, 0.9, 0.8

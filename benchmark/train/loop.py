@@ -4,7 +4,8 @@ and open-loop metrics.
 
 Runs are deterministic on CPU for a seed: batches are drawn from a generator seeded by (seed,
 epoch), so a resumed run sees exactly the batches an uninterrupted run would, and the RNG
-states travel in the checkpoint.
+states travel in the checkpoint. A finished run resumed with more phases (more on-policy rounds)
+goes on as the run planned with them would have.
 
 A model trains through `losses(batch)` and validates through `forward(batch)["action"]`. Optional
 hooks, used by the baselines (benchmark/models/baselines): `window(T)`, the frames per item when
@@ -251,6 +252,10 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         model.load_state_dict(ckpt["model"])
         optimizer.load_state_dict(ckpt["optimizer"])
         scheduler.load_state_dict(ckpt["scheduler"])
+        if scheduler.last_epoch >= scheduler.total_steps and step < ends[-1]:
+            # A finished run given more phases (say, one more on-policy round): its checkpoint holds
+            # the ended cycle, where a run planned with them switches to the next phase's here.
+            scheduler = one_cycle(optimizer, tcfg, ends, phase)
         torch.set_rng_state(ckpt["rng"])
         last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
     data, pool, on_policy_frames = training_data(phase)
