@@ -1,11 +1,17 @@
-"""python -m benchmark.light_probe [--profile small] [--steps 1500]: can the camera tell a red light
-from a green one, and from how far?
+"""python -m benchmark.light_probe [--profile small] [--steps 1500] [--checkpoint RUN]: can the camera
+tell a red light from a green one, and from how far; and does a trained MILE's latent state?
 
 A policy can only learn to stop for a red light from where the image shows its colour. This
 trains a small ResNet-18 (quarter width) on the profile's expert data to classify each frame
 with a light's stop-line area in the strip ahead of the ego (BEV labels) as red/yellow or green,
 from the camera image alone, and prints its accuracy on the held-out shards per distance to that
 area, beside the share of red there (the accuracy of always answering red).
+
+With `--checkpoint`, the same frames are read by the run's MILE instead (each at the end of a
+window of its T frames): a logistic regression on its latent state [h, s] is fitted to the
+training frames and scored on the held-out ones, and the policy's mean acceleration at red and at
+green, standing and moving, is printed beside the expert's label. A model that stands at a green
+light either lost the colour on the way to [h, s] (low accuracy) or does not act on it.
 """
 
 from __future__ import annotations
@@ -23,32 +29,37 @@ from torch import nn  # noqa: E402
 
 from benchmark.data.collect import collect  # noqa: E402
 from benchmark.data.dataset import load_shard  # noqa: E402
+from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
 from benchmark.models.baselines.common import normalise  # noqa: E402
 from benchmark.models.blocks import ResNet  # noqa: E402
 from benchmark.profiles import get_profile  # noqa: E402
 from benchmark.sensors.bev import GREEN_LIGHT, RED_LIGHT, YELLOW_LIGHT  # noqa: E402
 from benchmark.sensors.frames import grid_centres  # noqa: E402
-from benchmark.train.loop import split_shards  # noqa: E402
+from benchmark.train.loop import sequence_length, split_shards  # noqa: E402
 
 STRIP = (1.0, 32.0, 2.4)  # metres ahead (from, to) and to either side: the ego's lane
 BINS = ((0, 6), (6, 12), (12, 20), (20, 32))
 
 
-def light_frames(root: Path, shards: list[str], bev) -> list[tuple[np.ndarray, int, float]]:
-    """(image, 1 if red or yellow else 0, metres to the light's area) of every frame with exactly
-    one colour of light in the strip ahead."""
+def light_frames(root: Path, shards: list[str], bev) -> list[tuple[str, int, int, float]]:
+    """(shard, frame, 1 if red or yellow else 0, metres to the light's area) of every frame with
+    exactly one colour of light in the strip ahead."""
     g = grid_centres(bev.size, bev.resolution, bev.behind)
     strip = (g[..., 0] > STRIP[0]) & (g[..., 0] < STRIP[1]) & (np.abs(g[..., 1]) < STRIP[2])
     ahead = g[..., 0][strip]
     out = []
     for name in shards:
-        shard = load_shard(root / name, ("image", "bev"))
-        for image, labels in zip(shard["image"], shard["bev"]):
+        for i, labels in enumerate(load_shard(root / name, ("bev",))["bev"]):
             area = labels[strip]
             red, green = np.isin(area, (RED_LIGHT, YELLOW_LIGHT)), area == GREEN_LIGHT
             if red.any() != green.any():
-                out.append((image, int(red.any()), float(ahead[red | green].min())))
+                out.append((name, i, int(red.any()), float(ahead[red | green].min())))
     return out
+
+
+def images(root: Path, frames: list) -> list[np.ndarray]:
+    shards = {name: load_shard(root / name, ("image",))["image"] for name in dict.fromkeys(f[0] for f in frames)}
+    return [np.array(shards[name][i]) for name, i, *_ in frames]
 
 
 class Probe(nn.Module):
@@ -64,6 +75,7 @@ class Probe(nn.Module):
 
 
 def train_probe(frames: list, steps: int, seed: int) -> Probe:
+    """frames: (image, red) pairs."""
     torch.manual_seed(seed)
     probe = Probe()
     optimizer = torch.optim.AdamW(probe.parameters(), 1e-3)
@@ -77,33 +89,119 @@ def train_probe(frames: list, steps: int, seed: int) -> Probe:
     return probe.eval()
 
 
-def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmark.light_probe", description=__doc__.split("\n")[0])
-    parser.add_argument("--profile", default="small")
-    parser.add_argument("--steps", type=int, default=1500)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--cache", default=os.environ.get("MILE_BENCH_CACHE", ".cache"))
-    args = parser.parse_args(argv)
-    torch.set_num_threads(1)
-    profile = get_profile(args.profile)
-    root = collect(profile.data, Path(args.cache) / "data", quiet=True)
-    train_shards, val_shards = split_shards(root)
-    train, val = light_frames(root, train_shards, profile.sensors.bev), light_frames(root, val_shards, profile.sensors.bev)
-    if not train or not val:
-        print(f"error: {root} has {len(train)} training and {len(val)} held-out frames with a light ahead; "
-              "the probe needs both (a larger profile's data)", file=sys.stderr)
-        return 1
-    red = np.mean([f[1] for f in train])
-    print(f"{len(train)} training and {len(val)} held-out frames with a light ahead ({red:.2f} red or yellow)")
-    probe = train_probe(train, args.steps, args.seed)
+def camera_predictions(root: Path, train: list, val: list, steps: int, seed: int) -> np.ndarray:
+    probe = train_probe(list(zip(images(root, train), (f[2] for f in train))), steps, seed)
+    val_images = images(root, val)
     with torch.no_grad():
-        pred = np.concatenate([probe([f[0] for f in val[k:k + 64]]).argmax(1).numpy() for k in range(0, len(val), 64)])
-    label, metres = np.array([f[1] for f in val]), np.array([f[2] for f in val])
+        return np.concatenate([probe(val_images[k:k + 64]).argmax(1).numpy() for k in range(0, len(val), 64)])
+
+
+def mile_readout(model, root: Path, frames: list, T: int) -> dict[str, np.ndarray]:
+    """MILE over the window of T frames that ends at each frame: its latent [h, s] (N, L) and
+    acceleration output there, with the expert's label and the speed. Frames with fewer than T
+    before them in their episode are dropped (key "kept": their indices in `frames`)."""
+    fields = ("image", "route_map", "speed", "executed", "action")
+    shards = {name: load_shard(root / name, fields) for name in dict.fromkeys(f[0] for f in frames)}
+    kept = [k for k, (_, i, *_) in enumerate(frames) if i >= T - 1]
+    out: dict[str, list] = {"latent": [], "acceleration": [], "label": [], "speed": []}
+    for start in range(0, len(kept), 64):
+        windows = [shards[frames[k][0]] for k in kept[start:start + 64]]
+        ends = [frames[k][1] + 1 for k in kept[start:start + 64]]
+        batch = {f: torch.from_numpy(np.stack([w[f][e - T:e] for w, e in zip(windows, ends)])) for f in fields}
+        batch["image"] = batch["image"].permute(0, 1, 4, 2, 3)  # (B, T, H, W, 3) -> (B, T, 3, H, W)
+        with torch.no_grad():
+            result = model(batch, decode=False)
+        B = len(ends)
+        out["latent"].append(result["latent"].float().view(B, T, -1)[:, -1])
+        out["acceleration"].append(result["action"].float().view(B, T, 2)[:, -1, 0])
+        out["label"].append(batch["action"][:, -1, 0].float())
+        out["speed"].append(batch["speed"][:, -1, 0].float())
+    return {"kept": np.array(kept), **{k: torch.cat(v).numpy() for k, v in out.items()}}
+
+
+def linear_probe(x: np.ndarray, y: np.ndarray, x_test: np.ndarray, steps: int = 500) -> np.ndarray:
+    """Logistic regression (L2 1e-3, standardised inputs) fitted on (x, y): labels of x_test."""
+    mean, std = x.mean(0), x.std(0) + 1e-6
+    xs, xt = torch.from_numpy((x - mean) / std).float(), torch.from_numpy((x_test - mean) / std).float()
+    head = nn.Linear(x.shape[1], 2)
+    optimizer = torch.optim.LBFGS(head.parameters(), max_iter=steps, line_search_fn="strong_wolfe")
+    target = torch.from_numpy(y).long()
+
+    def closure() -> torch.Tensor:
+        optimizer.zero_grad()
+        loss = nn.functional.cross_entropy(head(xs), target) + 1e-3 * head.weight.square().sum()
+        loss.backward()
+        return loss
+
+    optimizer.step(closure)
+    with torch.no_grad():
+        return head(xt).argmax(1).numpy()
+
+
+def print_accuracy(pred: np.ndarray, label: np.ndarray, metres: np.ndarray) -> None:
     for lo, hi in BINS:
         m = (metres >= lo) & (metres < hi)
         if m.any():
             print(f"light {lo:>2}-{hi:<2} m ahead: {m.sum():4d} frames, accuracy {(pred[m] == label[m]).mean():.2f} "
                   f"(always red: {label[m].mean():.2f})")
+
+
+def print_policy(readout: dict[str, np.ndarray], red: np.ndarray, metres: np.ndarray, standing_below: float) -> None:
+    """The policy's and the expert's mean acceleration within 12 m of a light, by colour and by
+    motion (standing: under `standing_below` m/s, the start weight's threshold)."""
+    print("within 12 m of the light: policy acceleration / expert label (frames)")
+    for colour, is_red in (("red/yellow", 1), ("green", 0)):
+        for motion, standing in (("standing", True), ("moving", False)):
+            m = (red == is_red) & (metres < 12) & ((readout["speed"] < standing_below) == standing)
+            if m.any():
+                print(f"  {colour:10s} {motion:8s} {readout['acceleration'][m].mean():+.3f} / "
+                      f"{readout['label'][m].mean():+.3f} ({m.sum()})")
+
+
+def main(argv: list[str]) -> int:
+    parser = argparse.ArgumentParser(prog="python -m benchmark.light_probe", description=__doc__.split("\n")[0])
+    parser.add_argument("--profile", default="small")
+    parser.add_argument("--steps", type=int, default=1500, help="the camera probe's training steps")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--checkpoint", help="a MILE run folder of benchmark.train: probe its latent state instead")
+    parser.add_argument("--cache", default=os.environ.get("MILE_BENCH_CACHE", ".cache"))
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    model = None
+    if args.checkpoint:
+        try:
+            model, profile, cfg = load_checkpoint(args.checkpoint)
+        except CheckpointError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        if getattr(model, "rssm", None) is None:
+            print(f"error: {args.checkpoint} is a {cfg.model.name} run without MILE's latent state", file=sys.stderr)
+            return 2
+        root = collect(profile.data, Path(cfg.data_root), quiet=True)
+    else:
+        profile = get_profile(args.profile)
+        root = collect(profile.data, Path(args.cache) / "data", quiet=True)
+    train_shards, val_shards = split_shards(root)
+    bev = profile.sensors.bev
+    train, val = light_frames(root, train_shards, bev), light_frames(root, val_shards, bev)
+    if not train or not val:
+        print(f"error: {root} has {len(train)} training and {len(val)} held-out frames with a light ahead; "
+              "the probe needs both (a larger profile's data)", file=sys.stderr)
+        return 1
+    red = np.mean([f[2] for f in train])
+    print(f"{len(train)} training and {len(val)} held-out frames with a light ahead ({red:.2f} red or yellow)")
+    if model is None:
+        pred = camera_predictions(root, train, val, args.steps, args.seed)
+    else:
+        T = sequence_length(cfg)
+        fit, test = mile_readout(model, root, train, T), mile_readout(model, root, val, T)
+        pred = linear_probe(fit["latent"], np.array([train[k][2] for k in fit["kept"]]), test["latent"])
+        val = [val[k] for k in test["kept"]]
+        print(f"MILE's latent state [h, s] at the end of windows of {T} frames, a linear probe:")
+    label, metres = np.array([f[2] for f in val]), np.array([f[3] for f in val])
+    print_accuracy(pred, label, metres)
+    if model is not None:
+        print_policy(test, label, metres, model.cfg.losses.start_speed)
     return 0
 
 

@@ -149,3 +149,33 @@ def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, caps
     assert float(rows["executed"][2]) == 0  # the previous actions enter the RSSM, not the embedding
     assert float(rows["executed"][0]) > 0  # ... and move the action through it
     assert all(float(v) >= 0 for v in rows["image"] + rows["route_map"] + rows["speed"])
+
+
+def test_light_probe_reads_mile_s_latent_state_at_each_window_s_last_frame(uninterrupted, data_root):
+    from benchmark.data.dataset import load_shard
+    from benchmark.evaluate.agents import load_checkpoint
+    from benchmark.light_probe import mile_readout
+    from benchmark.train.loop import sequence_length
+
+    model, _, cfg = load_checkpoint(uninterrupted)
+    root = next(p.parent for p in data_root.rglob("manifest.json"))
+    name = json.loads((root / "manifest.json").read_text())["shards"][0]
+    shard = load_shard(root / name, ("action", "speed"))
+    T = sequence_length(cfg)
+    frames = [(name, i, i % 2, 5.0) for i in range(len(shard["action"]))]  # (shard, frame, red, metres)
+    readout = mile_readout(model, root, frames, T)
+    assert list(readout["kept"]) == list(range(T - 1, len(frames)))  # a window needs T frames of its episode
+    assert readout["latent"].shape == (len(frames) - T + 1, model.rssm.cfg.hidden + model.rssm.cfg.state)
+    assert np.allclose(readout["label"], shard["action"][T - 1:, 0])
+    assert np.allclose(readout["speed"], shard["speed"][T - 1:, 0])
+    assert np.all(np.abs(readout["acceleration"]) <= 1)
+
+
+def test_linear_probe_separates_what_a_line_separates():
+    from benchmark.light_probe import linear_probe
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(400, 16))
+    y = (x[:, 3] - 0.5 * x[:, 7] > 0).astype(int)
+    pred = linear_probe(x[:300], y[:300], x[300:])
+    assert (pred == y[300:]).mean() > 0.9  # chance: 0.5

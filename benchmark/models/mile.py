@@ -134,8 +134,10 @@ class Mile(nn.Module):
         return torch.cat([h, s], dim=-3 if h.dim() >= 4 else -1)
 
     # ---------------------------------------------------------------- training
-    def forward(self, batch: dict[str, torch.Tensor]) -> dict:
-        """batch: image (B, T, 3, H, W), route_map (B, T, R, R), speed (B, T, 1), executed (B, T, 2).
+    def forward(self, batch: dict[str, torch.Tensor], decode: bool = True) -> dict:
+        """batch: image (B, T, 3, H, W), route_map (B, T, R, R), speed (B, T, 1), executed (B, T, 2)
+        -> action (B*T, 2), latent (B*T, L), the prior and posterior, and (if `decode` and a
+        loss needs them) the BEV outputs.
 
         The world model transitions with the action the car executed (the dynamics it observed),
         the policy learns the expert's label: the two differ where the collection perturbed the
@@ -153,7 +155,9 @@ class Mile(nn.Module):
             rollout = self.rssm(emb_t, actions, dropout=self.training)
             out["prior"], out["posterior"] = rollout.prior, rollout.posterior
             latent = self.latent(rollout.h, rollout.s).transpose(0, 1).flatten(0, 1)  # (B*T, L)
-        out.update(self.heads(latent, route, decode=self.cfg.losses.segmentation > 0 or self.cfg.losses.centre > 0))
+        out["latent"] = latent
+        decode = decode and (self.cfg.losses.segmentation > 0 or self.cfg.losses.centre > 0)
+        out.update(self.heads(latent, route, decode=decode))
         return out
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
