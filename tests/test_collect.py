@@ -60,6 +60,27 @@ def test_previous_action_is_the_executed_action_one_frame_before(tmp_path):
     assert executed.abs().sum() > 0
 
 
+def test_held_shards_label_braking_at_standstill_as_a_hold(tmp_path):
+    """On-policy rounds' labels (`on_policy.standstill_hold`): where the ego stands, a braking
+    label becomes 0; where it moves, or the label accelerates, or the shard is not held, the label
+    stays the expert's, steering included."""
+    root = collect(replace(TINY, episodes=1), tmp_path, workers=1, quiet=True)
+    shard = next(root.glob("shard-*"))
+    speed = np.load(shard / "speed.npy")
+    speed[:, 0] = [0.0, 0.05, 3.0, 0.0] * 6 + [0.0]
+    np.save(shard / "speed.npy", speed)
+    action = np.load(shard / "action.npy")
+    action[:, 0] = [-0.9, -0.2, -0.5, 0.3] * 6 + [-1.0]
+    np.save(shard / "action.npy", action)
+    held = SequenceDataset(root, sequence_length=4, fields=("speed", "action"), shards=[shard.name], held=[shard.name])
+    plain = SequenceDataset(root, sequence_length=4, fields=("speed", "action"), shards=[shard.name])
+    assert torch.equal(held[0]["action"][:, 0], torch.tensor([0.0, 0.0, -0.5, 0.3]))
+    assert torch.equal(held[0]["action"][:, 1], plain[0]["action"][:, 1])
+    assert torch.equal(plain[0]["action"], torch.from_numpy(action[:4]))
+    with pytest.raises(ValueError, match="action and speed"):
+        SequenceDataset(root, sequence_length=4, fields=("action",), shards=[shard.name], held=[shard.name])
+
+
 def test_truncated_shard_is_named(tmp_path):
     root = collect(replace(TINY, episodes=1), tmp_path, workers=1, quiet=True)
     shard = next(root.glob("shard-*"))

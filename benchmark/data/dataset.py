@@ -8,6 +8,7 @@ named in the error, not silently skipped.
 from __future__ import annotations
 
 import json
+from collections.abc import Collection
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +19,7 @@ from torch.utils.data import Dataset
 # collection perturbed the command, or a learned agent drove (on-policy rounds).
 FIELDS = ("image", "route_map", "speed", "action", "executed", "bev", "centre", "offset", "lidar")
 PREVIOUS_ACTION = "previous_action"  # derived: the action executed at the frame before (zeros at an episode's start)
+HOLD_SPEED = 0.1  # m/s: below it the ego stands (MILE's blocked rule's speed)
 
 
 class ShardError(RuntimeError):
@@ -44,12 +46,19 @@ class SequenceDataset(Dataset):
     """Item i: a dict of tensors (T, ...) for one window; images as uint8 (T, 3, H, W)."""
 
     def __init__(self, root: str | Path, sequence_length: int, stride: int | None = None,
-                 fields: tuple[str, ...] = FIELDS, shards: list[str] | None = None) -> None:
+                 fields: tuple[str, ...] = FIELDS, shards: list[str] | None = None,
+                 held: Collection[str] = ()) -> None:
+        """`held`: the shards (of `shards`) whose braking labels at standstill become holds
+        (`hold_at_standstill`)."""
         root = Path(root)
         manifest = json.loads((root / "manifest.json").read_text())
         self.previous = PREVIOUS_ACTION in fields
         stored = tuple(dict.fromkeys(f for f in (*fields, "executed") if f != PREVIOUS_ACTION)) if self.previous else fields
-        self.shards = [load_shard(root / name, stored) for name in (shards or manifest["shards"])]
+        names, held = shards or manifest["shards"], set(held)
+        self.held = {k for k, name in enumerate(names) if name in held}
+        if self.held and not {"action", "speed"} <= set(stored):
+            raise ValueError("holding labels at standstill needs the fields action and speed")
+        self.shards = [load_shard(root / name, stored) for name in names]
         self.T = sequence_length
         stride = stride or sequence_length
         self.index = [(k, start) for k, shard in enumerate(self.shards)
@@ -77,6 +86,8 @@ class SequenceDataset(Dataset):
             if name == "image":
                 window = window.permute(0, 3, 1, 2)  # (T, H, W, 3) -> (T, 3, H, W)
             out[name] = window
+        if k in self.held:
+            out["action"] = hold_at_standstill(out["action"], out["speed"])
         if self.previous:
             executed = self.shards[k]["executed"]
             before = np.array(executed[max(start - 1, 0):start + self.T - 1])
@@ -84,6 +95,17 @@ class SequenceDataset(Dataset):
                 before = np.concatenate([np.zeros_like(executed[:1]), before])
             out[PREVIOUS_ACTION] = torch.from_numpy(before)
         return out
+
+
+def hold_at_standstill(action: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    """Labels (T, 2) whose acceleration brakes where the ego stands (speed (T, 1) m/s under
+    HOLD_SPEED) get 0 there: with no reverse gear both hold the car, but a student standing closer
+    to a car than the expert ever does gets IDM's hard brake below its jam distance as the label,
+    and learns to press it where it should only wait (docs/deviations.md)."""
+    standing = speed[:, 0] < HOLD_SPEED
+    out = action.clone()
+    out[standing, 0] = out[standing, 0].clamp(min=0.0)
+    return out
 
 
 def synthetic_batch(sensors, batch: int, sequence_length: int, seed: int = 0) -> dict[str, torch.Tensor]:

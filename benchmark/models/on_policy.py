@@ -11,11 +11,13 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class OnPolicyConfig:
     """`rounds` rounds, each collecting `episodes` train-town episodes with the model at the wheel,
-    then training `steps` more."""
+    then training `steps` more. `standstill_hold`: the rounds' labels that brake where the student
+    stands become 0 (benchmark.data.dataset.hold_at_standstill); the expert's own data keeps its."""
 
     rounds: int = 0
     episodes: int = 16
     steps: int = 1000
+    standstill_hold: bool = False
 
     def ends(self, steps: int) -> list[int]:
         """The steps where each round's phase ends, after the offline `steps`."""

@@ -237,7 +237,8 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
             shards += [str((round_root / name).resolve()) for name in manifest["shards"]]
             on_policy_frames.append(manifest["frames"])
         torch.set_num_threads(tcfg.threads)  # a driver collecting in this process drives on one
-        data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards)
+        held = shards[len(train_shards):] if on_policy.standstill_hold else []
+        data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards, held=held)
         return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz), on_policy_frames
 
     precision = resolve_precision(tcfg.precision, device)
