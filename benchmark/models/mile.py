@@ -9,7 +9,8 @@ speed m_t (a probe of inertia: a car that reads its own speed learns that standi
 `route_to_encoder` = False keeps the route out of the latent (the policy reads r_t), so that
 the BEV decoder can only draw the scene from the camera, and `losses.start_weight` weights the
 action loss of the frames that leave a stop; the paper has none of these. The small profile
-trains with three on-policy rounds and `start_weight` 5 (benchmark/conf/sizes/small/mile.yaml):
+trains with three on-policy rounds (their braking labels at standstill held: `on_policy.standstill_hold`)
+and `start_weight` 5 (benchmark/conf/sizes/small/mile.yaml):
 without them MILE small runs red lights.
 
 `route_to_policy` (our default, docs/deviations.md): the policy reads the route feature r_t beside
