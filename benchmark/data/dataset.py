@@ -15,11 +15,12 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
+from benchmark.metrics import BLOCKED_SPEED
+
 # "action" is the expert's label, "executed" what the car was commanded: they differ where the
 # collection perturbed the command, or a learned agent drove (on-policy rounds).
 FIELDS = ("image", "route_map", "speed", "action", "executed", "bev", "centre", "offset", "lidar")
 PREVIOUS_ACTION = "previous_action"  # derived: the action executed at the frame before (zeros at an episode's start)
-HOLD_SPEED = 0.1  # m/s: below it the ego stands (MILE's blocked rule's speed)
 
 
 class ShardError(RuntimeError):
@@ -99,10 +100,10 @@ class SequenceDataset(Dataset):
 
 def hold_at_standstill(action: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
     """Labels (T, 2) whose acceleration brakes where the ego stands (speed (T, 1) m/s under
-    HOLD_SPEED) get 0 there: with no reverse gear both hold the car, but a student standing closer
-    to a car than the expert ever does gets IDM's hard brake below its jam distance as the label,
-    and learns to press it where it should only wait (docs/deviations.md)."""
-    standing = speed[:, 0] < HOLD_SPEED
+    BLOCKED_SPEED, MILE's blocked rule) get 0 there: with no reverse gear both hold the car, but a
+    student standing closer to a car than the expert does gets IDM's hard brake below its jam
+    distance as the label, and learns to press it where it should only wait (docs/deviations.md)."""
+    standing = speed[:, 0] < BLOCKED_SPEED
     out = action.clone()
     out[standing, 0] = out[standing, 0].clamp(min=0.0)
     return out
