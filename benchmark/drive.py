@@ -5,6 +5,9 @@ python -m benchmark.drive --agent {expert,lane_keeper} --town Town05 --weather C
 python -m benchmark.drive --agent mile --checkpoint RUN_DIR [--mode reset|recurrent|recurrent_noise]
     [--imagination-ratio R] ...   (the profile is the checkpoint's)
 python -m benchmark.drive --agent {cilrs,lbc,transfuser,roach,lav} --checkpoint RUN_DIR ...   (a baseline)
+
+Each route's `log` in the JSON holds every counted infraction with the ego's speed and, for a
+collision, the other actor's bearing; the printout splits the vehicle collisions by the side hit.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import sys
 from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
 from benchmark.evaluate.closed_loop import drive_routes
+from benchmark.metrics import collision_sides
 from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile
 from benchmark.sim.env import road_map_of
@@ -103,6 +107,10 @@ def main(argv: list[str] | None = None) -> int:
           f"| routes with NPC-NPC collisions: {100 * agg['npc_collision_routes']:.0f} %")
     print("infractions per km (" + agg["per_km_convention"] + "):",
           {k: round(v, 3) for k, v in agg["infractions_per_km"].items() if v})
+    sides = collision_sides(out["routes"])
+    if any(sides["count"].values()):
+        print("vehicle collisions by the other car's side (ego's median speed, m/s):",
+              ", ".join(f"{s} {n} ({sides['median_speed'][s]:.1f})" for s, n in sides["count"].items() if n))
     out["settings"] = {"agent": args.agent, "town": args.town, "weather": args.weather, "routes": routes,
                        "profile": profile.name, "seed": args.seed, "checkpoint": args.checkpoint, "mode": args.mode,
                        "imagination_ratio": args.imagination_ratio}

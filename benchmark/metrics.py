@@ -46,12 +46,16 @@ SLOWDOWN_METRES = 5.0  # m beyond the margin over which the target speed ramps t
 
 @dataclass(frozen=True)
 class Infraction:
-    """One logged event; `actor` is the other actor's id for collisions."""
+    """One logged event; `actor` is the other actor's id for collisions. `speed` (the ego's, m/s)
+    and `bearing` (where the other actor stands in the ego's frame, degrees, 0 ahead, +90 left) tell
+    a rear-ending from being rear-ended; neither enters a score."""
 
     type: str
     time: float
     position: tuple[float, float]
     actor: int | None = None
+    speed: float | None = None
+    bearing: float | None = None
 
     def __post_init__(self) -> None:
         if self.type not in INFRACTION_TYPES:
@@ -64,6 +68,8 @@ class Infraction:
             "time": round(float(self.time), 2),
             "position": [round(float(self.position[0]), 2), round(float(self.position[1]), 2)],
             "actor": self.actor,
+            "speed": None if self.speed is None else round(float(self.speed), 2),
+            "bearing": None if self.bearing is None else round(float(self.bearing), 1),
         }
 
 
@@ -285,3 +291,17 @@ def recompute(route: dict[str, Any]) -> dict[str, float]:
     penalty = infraction_penalty(route["log"], route["outside_lane_fraction"])
     completion = route["route_completion"] / 100.0
     return {"infraction_penalty": 100.0 * penalty, "driving_score": 100.0 * driving_score(completion, penalty)}
+
+
+def collision_sides(routes: list[dict[str, Any]], kind: str = "collision_vehicle") -> dict[str, Any]:
+    """Where the other actor was at each counted collision (ahead: |bearing| < 45 deg, behind: > 135,
+    else side) and the ego's median speed then: hitting a car ahead at speed is the ego's failure to
+    brake, being hit from behind while slow is a stop where traffic does not expect one."""
+    hits = [e for r in routes for e in r["log"] if e["type"] == kind and e.get("bearing") is not None]
+    sides = {"ahead": 0, "side": 0, "behind": 0}
+    speeds: dict[str, list[float]] = {s: [] for s in sides}
+    for e in hits:
+        side = "ahead" if abs(e["bearing"]) < 45.0 else "behind" if abs(e["bearing"]) > 135.0 else "side"
+        sides[side] += 1
+        speeds[side].append(float(e["speed"]))
+    return {"count": sides, "median_speed": {s: float(np.median(v)) if v else None for s, v in speeds.items()}}

@@ -106,3 +106,23 @@ def test_perturbations_are_executed_and_not_labelled_and_the_committed_records_n
     assert np.abs(runs[0]["speed"] - runs[1]["speed"]).max() > 0.3
     assert np.array_equal(runs[0]["executed"][:, 0], runs[0]["action"][:, 0])
     assert np.abs(runs[1]["executed"][:, 0] - runs[1]["action"][:, 0]).max() > 0.1
+
+
+def test_labels_counts_braking_and_going_at_standstill(tmp_path, capsys):
+    from benchmark import labels
+
+    for r, (speed, accel) in enumerate([([0.0, 0.05, 0.0, 3.0], [-1.0, -0.5, 0.4, -2.0]),
+                                        ([0.0, 0.0], [0.2, 0.0])], start=1):
+        shard = tmp_path / f"on-policy-{r}" / "shard-00000"
+        shard.mkdir(parents=True)
+        np.save(shard / "speed.npy", np.array(speed, np.float32)[:, None])
+        np.save(shard / "action.npy", np.stack([accel, np.zeros(len(accel))], 1).astype(np.float32))
+        (shard / "episode.json").write_text(json.dumps({"frames": len(speed)}))
+        (shard.parent / "manifest.json").write_text(json.dumps({"shards": ["shard-00000"]}))
+    (tmp_path / "on-policy-10").mkdir()  # no manifest: not a data set
+    sets = labels.data_sets(tmp_path)
+    assert [p.name for p in sets] == ["on-policy-1", "on-policy-2"]
+    first = labels.standing_labels(sets[0])
+    assert first == {"frames": 4, "standing": 3, "brake": 2, "brake_mean": -0.75, "go": 1}
+    assert labels.standing_labels(sets[1])["brake"] == 0
+    assert labels.main([str(tmp_path / "nothing")]) == 2 and "neither a data set" in capsys.readouterr().err

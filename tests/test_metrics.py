@@ -16,6 +16,7 @@ from benchmark.metrics import (
     RouteMetrics,
     TerminationMonitor,
     aggregate,
+    collision_sides,
     desired_speed,
     driving_score,
     infraction_penalty,
@@ -86,7 +87,8 @@ def test_outside_lane_factor_and_clip() -> None:
 def test_penalty_reads_json_log() -> None:
     log = [Infraction("collision_pedestrian", 1.234, (1.005, -2.349), 3).to_dict()]
     log = json.loads(json.dumps(log))
-    assert log[0] == {"type": "collision_pedestrian", "time": 1.23, "position": [1.0, -2.35], "actor": 3}
+    assert log[0] == {"type": "collision_pedestrian", "time": 1.23, "position": [1.0, -2.35], "actor": 3,
+                      "speed": None, "bearing": None}
     assert infraction_penalty(log, 0.1) == pytest.approx(0.5 * 0.9)
 
 
@@ -308,3 +310,13 @@ def test_register_forgets_before_deciding() -> None:
     # No update() between the two: register itself drops the far location first.
     assert collisions.register(2, (4.0, 0.0), 0.5, (4.0, 0.0))
     assert collisions.locations == [(4.0, 0.0)]
+
+
+def test_collision_sides_split_rear_endings_from_being_hit():
+    log = [Infraction("collision_vehicle", 1.0, (0.0, 0.0), 1, speed=5.0, bearing=10.0).to_dict(),
+           Infraction("collision_vehicle", 9.0, (40.0, 0.0), 2, speed=0.0, bearing=-170.0).to_dict(),
+           Infraction("collision_vehicle", 19.0, (80.0, 0.0), 3, speed=3.0, bearing=95.0).to_dict(),
+           Infraction("red_light", 25.0, (90.0, 0.0), None, speed=4.0).to_dict()]
+    sides = collision_sides([{"log": log}, {"log": log[:1]}])
+    assert sides["count"] == {"ahead": 2, "side": 1, "behind": 1}
+    assert sides["median_speed"] == {"ahead": 5.0, "side": 3.0, "behind": 0.0}

@@ -99,6 +99,7 @@ def test_lane_keeper_runs_the_red_light(monkeypatch):
     hold_red(env)
     result = run(env, LaneKeeper())
     assert result["infractions"]["red_light"] == 1
+    assert result["log"][0]["speed"] > 2.0 and result["log"][0]["bearing"] is None
     assert result["infraction_penalty"] == pytest.approx(70.0)
 
 
@@ -131,6 +132,8 @@ def test_lane_keeper_hits_crossing_pedestrian(monkeypatch):
     crossing_pedestrian(env)
     result = run(env, LaneKeeper(), steps=80)
     assert result["infractions"]["collision_pedestrian"] == 1
+    hit = next(e for e in result["log"] if e["type"] == "collision_pedestrian")
+    assert hit["speed"] > 2.0 and abs(hit["bearing"]) < 45.0  # it drove into someone ahead of it
 
 
 def test_same_seed_same_drive(monkeypatch):

@@ -91,7 +91,8 @@ class UrbanDrivingEnv(gym.Env):
             if e.type.startswith("collision") and not self.collisions.register(e.actor, e.position, e.time,
                                                                               tuple(ego.position)):
                 continue
-            inf = metrics.Infraction(e.type, e.time, (float(e.position[0]), float(e.position[1])), e.actor)
+            inf = metrics.Infraction(e.type, e.time, (float(e.position[0]), float(e.position[1])), e.actor,
+                                     float(ego.speed), e.bearing)
             self.metrics.add(inf)
             logged.append(inf.to_dict())
         outside = not self.road_map.in_lane(ego.position, ego.heading)

@@ -84,6 +84,7 @@ class Event:
     time: float
     position: tuple[float, float]
     actor: int | None = None
+    bearing: float | None = None  # collisions: the other actor's direction from the ego, deg, 0 ahead, +90 left
 
 
 @dataclass
@@ -289,6 +290,10 @@ class World:
                     self.events.append(Event("stop_sign", self.time, tuple(after), None))
                 self._stopped_before.discard(key)
 
+    def _bearing(self, point: np.ndarray) -> float:
+        rel = np.asarray(point) - self.ego.position
+        return float(np.degrees(utils.wrap_to_pi(np.arctan2(rel[1], rel[0]) - self.ego.heading)))
+
     def _collisions(self) -> None:
         movers = [self.ego] + self.cars
         pos = np.array([c.position for c in movers])
@@ -307,7 +312,8 @@ class World:
             a, b = movers[i], movers[j]
             if utils.are_polygons_intersecting(poly(a), poly(b), zero, zero)[0]:
                 if a is self.ego:
-                    self.events.append(Event("collision_vehicle", self.time, tuple(a.position), b.id))
+                    self.events.append(Event("collision_vehicle", self.time, tuple(a.position), b.id,
+                                             self._bearing(b.position)))
                 elif b.id not in removed:
                     self.npc_collisions += 1
                     removed.add(b.id)  # one of the two leaves, so a jam does not freeze the town
@@ -315,7 +321,8 @@ class World:
             if np.linalg.norm(o.position - self.ego.position) < 5.0:
                 oc = o.corners()
                 if utils.are_polygons_intersecting(poly(self.ego), np.vstack([oc, oc[:1]]), zero, zero)[0]:
-                    self.events.append(Event("collision_static", self.time, tuple(self.ego.position), o.id))
+                    self.events.append(Event("collision_static", self.time, tuple(self.ego.position), o.id,
+                                                 self._bearing(o.position)))
         hit_people: set[int] = set()
         for p in self.crowd.people:
             pp = p.position
@@ -327,7 +334,8 @@ class World:
                 x, y = rel @ np.array([c, s]), rel @ np.array([-s, c])
                 if abs(x) < car.LENGTH / 2 + PED_RADIUS and abs(y) < car.WIDTH / 2 + PED_RADIUS:
                     if car is self.ego:
-                        self.events.append(Event("collision_pedestrian", self.time, tuple(car.position), 10**6 + p.id))
+                        self.events.append(Event("collision_pedestrian", self.time, tuple(car.position), 10**6 + p.id,
+                                                 self._bearing(pp)))
                     else:
                         self.npc_collisions += 1
                     hit_people.add(p.id)
