@@ -21,11 +21,12 @@ from benchmark.metrics import BLOCKED_SPEED
 
 
 def data_sets(root: Path) -> list[Path]:
-    """The data sets under `root`: itself if it is one, else a run's on-policy rounds in order."""
+    """The data sets under `root`: itself if it is one, else a run's on-policy rounds in order
+    (each round's data set sits in a folder named by its data config's key)."""
     if (root / "manifest.json").exists():
         return [root]
     rounds = sorted(root.glob("on-policy-*"), key=lambda p: int(p.name.rsplit("-", 1)[1]))
-    found = [p for p in rounds if (p / "manifest.json").exists()]
+    found = [m.parent for p in rounds for m in sorted(p.glob("*/manifest.json"))]
     if not found:
         raise ShardError(f"{root} is neither a data set (no manifest.json) nor a run with on-policy rounds")
     return found
@@ -56,9 +57,10 @@ def main(argv: list[str] | None = None) -> int:
     except ShardError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print(f"{'data set':<40} {'frames':>8} {'standing':>9} {'braking':>8} {'mean':>7} {'going':>6}")
+    width = max(len(str(d)) for d in sets)
+    print(f"{'data set':<{width}} {'frames':>8} {'standing':>9} {'braking':>8} {'mean':>7} {'going':>6}")
     for d, s in rows:
-        print(f"{str(d)[-40:]:<40} {s['frames']:>8} {s['standing']:>9} {s['brake']:>8} {s['brake_mean']:>7.2f} {s['go']:>6}")
+        print(f"{str(d):<{width}} {s['frames']:>8} {s['standing']:>9} {s['brake']:>8} {s['brake_mean']:>7.2f} {s['go']:>6}")
     return 0
 
 

@@ -113,7 +113,7 @@ def test_labels_counts_braking_and_going_at_standstill(tmp_path, capsys):
 
     for r, (speed, accel) in enumerate([([0.0, 0.05, 0.0, 3.0], [-1.0, -0.5, 0.4, -2.0]),
                                         ([0.0, 0.0], [0.2, 0.0])], start=1):
-        shard = tmp_path / f"on-policy-{r}" / "shard-00000"
+        shard = tmp_path / f"on-policy-{r}" / "key" / "shard-00000"
         shard.mkdir(parents=True)
         np.save(shard / "speed.npy", np.array(speed, np.float32)[:, None])
         np.save(shard / "action.npy", np.stack([accel, np.zeros(len(accel))], 1).astype(np.float32))
@@ -121,7 +121,7 @@ def test_labels_counts_braking_and_going_at_standstill(tmp_path, capsys):
         (shard.parent / "manifest.json").write_text(json.dumps({"shards": ["shard-00000"]}))
     (tmp_path / "on-policy-10").mkdir()  # no manifest: not a data set
     sets = labels.data_sets(tmp_path)
-    assert [p.name for p in sets] == ["on-policy-1", "on-policy-2"]
+    assert [p.parent.name for p in sets] == ["on-policy-1", "on-policy-2"]
     first = labels.standing_labels(sets[0])
     assert first == {"frames": 4, "standing": 3, "brake": 2, "brake_mean": -0.75, "go": 1}
     assert labels.standing_labels(sets[1])["brake"] == 0

@@ -125,11 +125,11 @@ def test_dry_run_prints_the_plan(capsys):
 
 
 def test_the_training_estimate_counts_on_policy_rounds():
-    """Small's LBC and Roach train 1,000 student steps more in their round, MILE 3,000 in its three
+    """Small's LBC and Roach train 1,000 student steps more in their round, MILE 4,000 in its four
     (sizes/small): the dry run's cost scales with them, the other models cost the profile's figure."""
     plan = expand(load_spec(SPECS_DIR / "baselines.yaml"), "small", (0,))
     shares = {u.name.split()[1]: step_share(u.payload["config"]) for u in plan.units["train"]}
-    assert shares == {"cilrs": 1.0, "lbc": 1.25, "transfuser": 1.0, "roach": 1.25, "lav": 1.0, "mile": 1.75}
+    assert shares == {"cilrs": 1.0, "lbc": 1.25, "transfuser": 1.0, "roach": 1.25, "lav": 1.0, "mile": 2.0}
 
 
 def test_records_are_written_whole(tmp_path):

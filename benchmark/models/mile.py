@@ -9,7 +9,7 @@ speed m_t (a probe of inertia: a car that reads its own speed learns that standi
 `route_to_encoder` = False keeps the route out of the latent (the policy reads r_t), so that
 the BEV decoder can only draw the scene from the camera, and `losses.start_weight` weights the
 action loss of the frames that leave a stop; the paper has none of these. The small profile
-trains with three on-policy rounds (their braking labels at standstill held: `on_policy.standstill_hold`)
+trains with four on-policy rounds (their braking labels at standstill held: `on_policy.standstill_hold`)
 and `start_weight` 5 (benchmark/conf/sizes/small/mile.yaml):
 without them MILE small runs red lights.
 
@@ -95,7 +95,7 @@ class Mile(nn.Module):
 
     # ---------------------------------------------------------------- parts
     def phase_ends(self, steps: int) -> list[int]:
-        """One offline phase, then each on-policy round's (docs/deviations.md: three rounds on the
+        """One offline phase, then each on-policy round's (docs/deviations.md: four rounds on the
         small profile, none on the others)."""
         return [steps, *self.on_policy.ends(steps)]
 

@@ -1,6 +1,6 @@
 """On-policy rounds (DAgger): after the offline phases the model itself drives, the expert labels
 what it sees, and the model trains on the expert data plus every round's so far. LBC's on-policy
-stage and Roach's rounds; for MILE three rounds on the small profile only (the paper trains it offline).
+stage and Roach's rounds; for MILE four rounds on the small profile only (the paper trains it offline).
 The training loop runs the rounds (benchmark/train/loop.py); a model declares them here."""
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 # MILE's sizes on the small profile (the paper's are benchmark/conf/model/mile.yaml), and what our
-# 300x smaller data set needs to drive (docs/deviations.md): three on-policy rounds after the
+# 300x smaller data set needs to drive (docs/deviations.md): four on-policy rounds after the
 # offline phase (DAgger: MILE drives 32 train-town episodes in recurrent mode, the expert labels),
 # the rounds' braking labels where the student stands held at 0, and the action loss of the frames that
 # leave a stop weighted 5x.
@@ -7,5 +7,5 @@ encoder: {widths: [16, 32, 64, 128], feature_channels: 32, embedding: 256, bev_w
 rssm: {hidden: 256, state: 128, action_embedding: 32}
 decoder: {channels: [64, 64, 32, 16]}
 squeeze: 256
-on_policy: {rounds: 3, episodes: 32, steps: 1000, standstill_hold: true}
+on_policy: {rounds: 4, episodes: 32, steps: 1000, standstill_hold: true}
 losses: {start_weight: 5.0}
