@@ -47,7 +47,7 @@ SLOWDOWN_METRES = 5.0  # m beyond the margin over which the target speed ramps t
 @dataclass(frozen=True)
 class Infraction:
     """One logged event; `actor` is the other actor's id for collisions. `speed` (the ego's, m/s)
-    and `bearing` (where the other actor stands in the ego's frame, degrees, 0 ahead, +90 left) tell
+    and `bearing` (where the other actor stands in the ego's frame, degrees, 0 ahead, +-180 behind) tell
     a rear-ending from being rear-ended; neither enters a score."""
 
     type: str
@@ -293,11 +293,11 @@ def recompute(route: dict[str, Any]) -> dict[str, float]:
     return {"infraction_penalty": 100.0 * penalty, "driving_score": 100.0 * driving_score(completion, penalty)}
 
 
-def collision_sides(routes: list[dict[str, Any]], kind: str = "collision_vehicle") -> dict[str, Any]:
-    """Where the other actor was at each counted collision (ahead: |bearing| < 45 deg, behind: > 135,
+def collision_sides(routes: list[dict[str, Any]]) -> dict[str, Any]:
+    """Where the other car was at each counted vehicle collision (ahead: |bearing| < 45 deg, behind: > 135,
     else side) and the ego's median speed then: hitting a car ahead at speed is the ego's failure to
     brake, being hit from behind while slow is a stop where traffic does not expect one."""
-    hits = [e for r in routes for e in r["log"] if e["type"] == kind and e.get("bearing") is not None]
+    hits = [e for r in routes for e in r["log"] if e["type"] == "collision_vehicle" and e.get("bearing") is not None]
     sides = {"ahead": 0, "side": 0, "behind": 0}
     speeds: dict[str, list[float]] = {s: [] for s in sides}
     for e in hits:

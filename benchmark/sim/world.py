@@ -84,7 +84,7 @@ class Event:
     time: float
     position: tuple[float, float]
     actor: int | None = None
-    bearing: float | None = None  # collisions: the other actor's direction from the ego, deg, 0 ahead, +90 left
+    bearing: float | None = None  # collisions: the other actor's direction from the ego, deg, 0 ahead, +-180 behind
 
 
 @dataclass
