@@ -27,7 +27,9 @@ nox.options.sessions = ["tests"]
 
 
 def shared_env(session: nox.Session) -> dict[str, str]:
-    """Create or refresh the shared environment; return the variables to run in it."""
+    """Create or refresh the shared environment; return the variables to run in it. Its commands
+    run by path (`python(session, ...)`): nox looks a bare "python" up on its own PATH, not on the
+    one given here, and would run the interpreter nox was started from."""
     stamp = ENV / ".installed"
     digest = hashlib.sha256(b"".join((ROOT / f).read_bytes() for f in ("pyproject.toml", ".ci/constraints.txt"))).hexdigest()
     if not (stamp.exists() and stamp.read_text() == digest):
@@ -39,22 +41,24 @@ def shared_env(session: nox.Session) -> dict[str, str]:
             "OMP_WAIT_POLICY": "PASSIVE"}
 
 
+def python(session: nox.Session, *args: str) -> None:
+    """`python ARGS` in the shared environment, by the interpreter's own path."""
+    session.run(str(BIN / "python"), *args, env=shared_env(session), external=True)
+
+
 @nox.session(venv_backend="none")
 def tests(session: nox.Session) -> None:
-    env = shared_env(session)
-    session.run("python", "-m", "pytest", "-q", *session.posargs, env=env, external=True)
+    python(session, "-m", "pytest", "-q", *session.posargs)
 
 
 @nox.session(venv_backend="none")
 def drive(session: nox.Session) -> None:
-    env = shared_env(session)
-    session.run("python", "-m", "benchmark.drive", *session.posargs, env=env, external=True)
+    python(session, "-m", "benchmark.drive", *session.posargs)
 
 
 @nox.session(venv_backend="none")
 def bench(session: nox.Session) -> None:
-    env = shared_env(session)
-    session.run("python", "-m", "benchmark.bench", *(session.posargs or ["sim"]), env=env, external=True)
+    python(session, "-m", "benchmark.bench", *(session.posargs or ["sim"]))
 
 
 # paper result -> the spec that reproduces it (Tables 4 and 5 come from one spec)
@@ -65,8 +69,7 @@ REPRODUCE = {"table1": "baselines", "table2": "components", "table3": "deploymen
 
 def _reproduce(spec: str):
     def session(session: nox.Session) -> None:
-        env = shared_env(session)
-        session.run("python", "-m", "benchmark.run", f"ablations/{spec}.yaml", *session.posargs, env=env, external=True)
+        python(session, "-m", "benchmark.run", f"ablations/{spec}.yaml", *session.posargs)
 
     session.__doc__ = f"python -m benchmark.run ablations/{spec}.yaml [-- runner arguments, e.g. --profile ci]"
     return session
@@ -79,28 +82,24 @@ for _result, _spec in REPRODUCE.items():
 @nox.session(venv_backend="none")
 def reproduce_all(session: nox.Session) -> None:
     """Every spec once (Tables 4 and 5 share one), in the order of the paper."""
-    env = shared_env(session)
     for spec in dict.fromkeys(REPRODUCE.values()):
-        session.run("python", "-m", "benchmark.run", f"ablations/{spec}.yaml", *session.posargs, env=env, external=True)
+        python(session, "-m", "benchmark.run", f"ablations/{spec}.yaml", *session.posargs)
 
 
 @nox.session(venv_backend="none")
 def lint(session: nox.Session) -> None:
-    env = shared_env(session)
-    session.run("python", "-m", "pyflakes", "benchmark", "tests", "noxfile.py", env=env, external=True)
+    python(session, "-m", "pyflakes", "benchmark", "tests", "noxfile.py")
 
 
 @nox.session(venv_backend="none")
 def regression(session: nox.Session) -> None:
     """ci-profile specs against the committed reference records (results/reference/ci);
     `-- --update` rewrites the reference after an intended change and says what changed."""
-    env = shared_env(session)
-    session.run("python", "-m", "benchmark.regression", *session.posargs, env=env, external=True)
+    python(session, "-m", "benchmark.regression", *session.posargs)
 
 
 @nox.session(venv_backend="none")
 def slurm(session: nox.Session) -> None:
     """A ci-profile spec through `--launcher slurm` on a one-node cluster (started here when root
     with apt, as on CI), checked against the local launcher; then scancel and resume."""
-    env = shared_env(session)
-    session.run("bash", str(ROOT / ".ci" / "slurm.sh"), *session.posargs, env=env, external=True)
+    session.run("bash", str(ROOT / ".ci" / "slurm.sh"), *session.posargs, env=shared_env(session), external=True)

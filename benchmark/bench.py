@@ -7,8 +7,9 @@ python -m benchmark.bench render [--frames 30]
     ms per camera frame at 75x120, 150x240, 300x480 and 600x960 (one core), and of the BEV and lidar.
 python -m benchmark.bench collect --profile small [--episodes 8] [--frames 100]
     expert data collection, frames/s with 1 and with 2 worker processes.
-python -m benchmark.bench train --profile small [--steps 20]
-    training iterations/s and samples/s (frames) of MILE on the profile's batch shapes.
+python -m benchmark.bench train --profile small [--steps 20] [--precision fp32,bf16] [--kernels native|portable]
+    training iterations/s and samples/s (frames) of MILE on the profile's batch shapes, in each
+    precision (alternated in one run), and the precision train.precision=auto picks here.
 python -m benchmark.bench deploy --checkpoint RUN_DIR [--steps 100] [--sequence-length 12]
     MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run.
 python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
@@ -36,7 +37,9 @@ import warnings  # noqa: E402
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 
+from benchmark.kernels import KERNELS  # noqa: E402
 from benchmark.profiles import get_profile  # noqa: E402
+from benchmark.train.loop import PRECISIONS  # noqa: E402
 from benchmark import ENV_ID  # noqa: E402
 from benchmark.sim.expert import Expert  # noqa: E402
 
@@ -165,44 +168,60 @@ def bench_collect(profile_name: str, episodes: int, frames: int) -> None:
     print(f"  speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
 
 
-def bench_train(profile_name: str, steps: int, precision: str | None) -> None:
+def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_name: str | None) -> None:
+    """Each precision on its own copy of the model (same initial weights), alternated in rounds in
+    one process so that a change of load reaches all of them alike."""
+    import copy
+
     import torch
 
+    from benchmark import kernels
     from benchmark.config import compose
     from benchmark.data.dataset import synthetic_batch
     from benchmark.models.registry import build_model
     from benchmark.profiles import profile_from
     from benchmark.train.loop import TrainConfig, autocast, optimizer_for, resolve_precision
 
-    cfg = compose([f"profile={profile_name}"] + ([f"train.precision={precision}"] if precision else []))
+    cfg = compose([f"profile={profile_name}"])
     profile = profile_from(cfg)
+    kernels.use(kernels_name or profile.kernels)
     tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(0)
-    model = build_model(cfg.model, profile.sensors)
-    opt = optimizer_for(model, tcfg)
+    base = build_model(cfg.model, profile.sensors)
     B, T = tcfg.batch_size, tcfg.sequence_length
     batch = synthetic_batch(profile.sensors, B, T)
     h, w = profile.sensors.camera.shape
     b = profile.sensors.bev.size
+    runs = {p: (m := copy.deepcopy(base), optimizer_for(m, tcfg)) for p in precisions}
 
-    def step() -> None:
-        with autocast(torch.device("cpu"), tcfg.precision):
+    def step(precision: str) -> None:
+        model, opt = runs[precision]
+        with autocast(torch.device("cpu"), precision):
             loss = model.losses(batch)["total"]
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
 
-    for _ in range(3):
-        step()
-    start = time.perf_counter()
-    for _ in range(steps):
-        step()
-    rate = steps / (time.perf_counter() - start)
-    params = sum(p.numel() for p in model.parameters()) / 1e6
+    for precision in precisions:  # warm-up
+        step(precision)
+    rounds, seconds = 2, dict.fromkeys(precisions, 0.0)
+    for _ in range(rounds):
+        for precision in precisions:
+            start = time.perf_counter()
+            for _ in range(max(1, steps // rounds)):
+                step(precision)
+            seconds[precision] += time.perf_counter() - start
+    params = sum(p.numel() for p in base.parameters()) / 1e6
+    info = kernels.describe()
     print(f"train benchmark, profile {profile_name}: MILE {params:.1f}M parameters, batch {B} x {T} frames of "
-          f"{h}x{w}, BEV {b}x{b}, {resolve_precision(tcfg.precision, torch.device('cpu'))}, {tcfg.threads} threads")
-    print(f"  {rate:6.2f} it/s, {rate * B * T:7.1f} samples/s")
+          f"{h}x{w}, BEV {b}x{b}, {tcfg.threads} threads, {kernels_name or profile.kernels} kernels "
+          f"(ATen {info['aten']}, oneDNN {'on' if info['onednn'] else 'off'}), {info['cpu']}")
+    for precision in precisions:
+        rate = rounds * max(1, steps // rounds) / seconds[precision]
+        print(f"  {precision:>4}: {rate:6.2f} it/s, {rate * B * T:7.1f} samples/s")
+    print(f"  train.precision auto picks {resolve_precision('auto', torch.device('cpu'))} on this CPU; "
+          f"the profile trains in {resolve_precision(tcfg.precision, torch.device('cpu'))} (train.precision={tcfg.precision})")
 
 
 def bench_deploy(checkpoint: str, steps: int, sequence_length: int) -> None:
@@ -266,7 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--steps", type=int, default=None, help="default: sim 400, train 20, deploy 100")
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")
-    ap.add_argument("--precision", default=None, help="train: instead of the profile's train.precision (auto, bf16, fp32)")
+    ap.add_argument("--precision", default="fp32,bf16", help="train: the precisions to time, alternated (default fp32,bf16)")
+    ap.add_argument("--kernels", default=None, choices=KERNELS, help="train: instead of the profile's kernels")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
     if args.what == "render":
@@ -282,7 +302,11 @@ def main(argv: list[str] | None = None) -> int:
         bench_ppo(args.checkpoint, args.steps or 2048)
         return 0
     if args.what == "train":
-        bench_train(args.profile, args.steps or 20, args.precision)
+        precisions = args.precision.split(",")
+        bad = [p for p in precisions if p not in PRECISIONS]
+        if bad:
+            ap.error(f"--precision: {bad[0]!r} is not one of {', '.join(PRECISIONS)}")
+        bench_train(args.profile, args.steps or 20, precisions, args.kernels)
         return 0
     if args.what == "traffic":
         bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))

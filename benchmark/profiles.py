@@ -10,8 +10,9 @@ from functools import lru_cache
 
 from omegaconf import DictConfig
 
-from benchmark.config import CONF_DIR, build, compose
+from benchmark.config import CONF_DIR, ConfigError, build, compose, typed
 from benchmark.data.collect import DataConfig
+from benchmark.kernels import KERNELS
 from benchmark.sensors.suite import SensorConfig
 from benchmark.sim.town import TownError, unknown
 from benchmark.sim.world import WorldConfig
@@ -26,6 +27,7 @@ class Profile:
     sensors: SensorConfig
     data: DataConfig
     max_route_length: float | None  # evaluation routes are cut to this length (m)
+    kernels: str = "native"  # native | portable: the CPU kernels torch computes with (benchmark.kernels)
 
 
 def profile_from(cfg: DictConfig) -> Profile:
@@ -33,7 +35,10 @@ def profile_from(cfg: DictConfig) -> Profile:
     world = build(WorldConfig, cfg.world, "world")
     sensors = build(SensorConfig, cfg.sensors, "sensors")
     data = replace(build(DataConfig, cfg.data, "data"), world=world, sensors=sensors)
-    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length)
+    kernels = typed(str, cfg.get("kernels", "native"), "kernels")
+    if kernels not in KERNELS:
+        raise ConfigError(f"kernels: must be one of {', '.join(KERNELS)}, got {kernels!r}")
+    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length, kernels)
 
 
 @lru_cache(maxsize=None)

@@ -1,12 +1,12 @@
 """Regression check: a fixed set of ci-profile specs, run fresh, against committed reference records.
 
-python -m benchmark.regression [--update] [--reference DIR] [--keep DIR] [--max-parallel N]
+python -m benchmark.regression [--update] [--reference DIR] [--spec NAME] [--keep DIR] [--max-parallel N]
 (or `nox -s regression [-- --update]`)
 
 Every unit of SPECS (seeds SEEDS) runs from scratch in its own temporary records and cache folders
 (expert data collection included, so the simulator and sensors are exercised too), then each
-metric of TOLERANCES is compared with results/reference/ci/<kernels>/<spec>.json, unit by unit,
-where <kernels> is the CPU kernel family torch runs on (`kernels()`: avx2, avx512). A metric
+metric of TOLERANCES is compared with results/reference/ci/<spec>.json, unit by unit. The ci profile
+computes with portable kernels (benchmark/kernels.py), so one reference holds on every x86-64 CPU. A metric
 out of tolerance, missing on either side, or a unit only one side has, fails the check (exit 1)
 with a table of what moved; a missing reference exits 2. `--update` rewrites the reference from
 the fresh run (after an intended change, e.g. of MILE's default config) and prints what changed.
@@ -58,12 +58,12 @@ class Tolerance:
         return "±" + " + ".join(parts)
 
 
-# Metric -> tolerance. Everything here is deterministic on CPU for a fixed seed: collection seeds
-# every episode, training is fp32 on one thread with seeded batches (benchmark/train/loop.py), and
-# closed-loop driving replays the same world with the same weights; two fresh runs on this machine
-# agree bit for bit (measured), so the slack only absorbs last-digit float differences, never a
-# real change. Across CPU kernel families they do not (`kernels()`), hence one reference per
-# family; a torch build other than .ci/constraints.txt may need `--update`.
+# Metric -> tolerance. Everything here is deterministic for a fixed seed: collection seeds every
+# episode, training is fp32 on one thread with seeded batches (benchmark/train/loop.py), closed-loop
+# driving replays the same world with the same weights, and the portable kernels give the same
+# floats on every x86-64 CPU (the matrix of emulated CPUs in docs/reliability.md matched bit for
+# bit), so the slack only absorbs last-digit float differences, never a real change. A torch build
+# other than .ci/constraints.txt may need `--update`.
 # Not compared: inference_hz (wall-clock, depends on the machine and its load) and steps (fixed by
 # the config, which the unit's hash pins).
 TOLERANCES: dict[str, Tolerance] = {
@@ -92,17 +92,6 @@ TOLERANCES: dict[str, Tolerance] = {
 }
 
 
-def kernels() -> str:
-    """The CPU kernel family torch dispatches to (avx2, avx512, ...). fp32 convolutions round
-    differently in each, and 150 steps of a tiny model at lr 1e-3 carry the last digits into other
-    weights and other closed-loop rollouts: an AVX2 machine against the AVX-512 reference moved 133
-    of 196 metrics (DS by up to 27 points) while its collections matched. So each family keeps
-    its own reference, and two runs within one family agree."""
-    import torch
-
-    return torch.backends.cpu.get_cpu_capability().lower().replace(" ", "-")
-
-
 class RegressionError(RuntimeError):
     """The fresh run could not produce every record (a unit failed): nothing is compared or written."""
 
@@ -129,19 +118,20 @@ class Row:
 
 
 # ---------------------------------------------------------------- fresh run
-def run_fresh(work: Path, max_parallel: int) -> dict[str, dict]:
-    """Every spec of SPECS on PROFILE with its records under work/results and one shared cache
+def run_fresh(work: Path, max_parallel: int, specs: tuple[str, ...] = SPECS) -> dict[str, dict]:
+    """Every spec of `specs` on PROFILE with its records under work/results and one shared cache
     (work/cache: a model two specs train is trained once); returns spec -> snapshot."""
     from benchmark.specs.launchers import load_launcher
     from benchmark.specs.paths import SPECS_DIR
     from benchmark.specs.plan import expand
+    from benchmark.specs.records import read_json
     from benchmark.specs.runner import run_plan, summary_text
     from benchmark.specs.schema import load_spec
     from benchmark.specs.units import Context
 
     launcher = load_launcher("local")
     out = {}
-    for name in SPECS:
+    for name in specs:
         spec = load_spec(SPECS_DIR / f"{name}.yaml")
         plan = expand(spec, PROFILE, SEEDS)
         results = work / "results" / spec.spec / PROFILE
@@ -151,21 +141,30 @@ def run_fresh(work: Path, max_parallel: int) -> dict[str, dict]:
         if any(r.failed or r.blocked for r in reports.values()):
             raise RegressionError(f"{name}: the fresh run failed\n{summary_text(reports, results)}")
         print(f"{name}: {len(plan.all())} units in {time.perf_counter() - start:.0f} s", flush=True)
+        native = [u.name for u in plan.all() if u.stage != "collect"
+                  and (read_json(results / f"{u.id}.json") or {}).get("kernels", {}).get("aten") != "default"]
+        if native:
+            raise RegressionError(f"{name}: {len(native)} unit(s) did not compute with portable kernels, "
+                                  f"e.g. {native[0]}: a reference holds only for the ci profile's kernels")
         out[name] = snapshot(plan, results)
     return out
 
 
 def snapshot(plan: Plan, results: Path) -> dict:
-    """The compact reference of a finished plan: per unit its hash and the compared metrics."""
+    """The compact reference of a plan's records: per unit its hash and the compared metrics (a
+    unit without a finished record is left out, and so reads as missing)."""
     from benchmark.specs.records import git_state, read_json
 
     units = {}
     for unit in plan.all():
-        record = read_json(results / f"{unit.id}.json")
+        record = read_json(results / f"{unit.id}.json") or {}
+        if record.get("status") != "done":
+            continue
         metrics = record["metrics"]
         units[label(plan, unit)] = {"hash": unit.key,
                                     "metrics": {k: metrics[k] for k in TOLERANCES if k in metrics}}
-    return {"spec": plan.spec.spec, "spec_version": plan.spec.version, "seeds": list(SEEDS), "git": git_state(),
+    seeds = sorted({u.payload["seed"] for u in plan.units["evaluate"] if "seed" in u.payload})
+    return {"spec": plan.spec.spec, "spec_version": plan.spec.version, "seeds": seeds, "git": git_state(),
             "units": units}
 
 
@@ -300,16 +299,30 @@ def check(folder: Path, fresh: dict[str, dict]) -> tuple[int, str]:
     return 0, "\n".join(out)
 
 
+def check_one(records: dict, fresh: dict, name: str) -> tuple[int, str]:
+    """(exit code, report) of one spec's fresh snapshot against the snapshot of its `records`
+    (named `name` in the report): 0 every metric reproduced within tolerance, 1 not."""
+    rows = compare(records, fresh)
+    bad = [r for r in rows if not r.ok]
+    if not records["units"]:
+        return 1, f"nothing to verify: {name} hold no finished record of this plan"
+    if bad:
+        return 1, "\n".join([f"NOT REPRODUCED: {len(bad)} of {len(rows)} metrics differ from {name}", table(bad)])
+    return 0, f"OK: all {len(rows)} metrics of {len(fresh['units'])} units reproduce {name}"
+
+
 # ---------------------------------------------------------------- command line
 def parser() -> argparse.ArgumentParser:
     from benchmark.specs.paths import REPO
 
     ap = argparse.ArgumentParser(prog="python -m benchmark.regression", description=__doc__.splitlines()[0])
     ap.add_argument("--update", action="store_true", help="rewrite the reference from the fresh run")
-    ap.add_argument("--reference", type=Path, default=REPO / "results" / "reference" / PROFILE / kernels(),
-                    help=f"reference folder (default results/reference/ci/{kernels()}: this CPU's kernel family)")
+    ap.add_argument("--reference", type=Path, default=REPO / "results" / "reference" / PROFILE,
+                    help=f"reference folder (default results/reference/{PROFILE})")
     ap.add_argument("--keep", type=Path, default=None,
                     help="run in this (new or empty) folder and keep its records and checkpoints (default: a temporary one)")
+    ap.add_argument("--spec", action="append", choices=SPECS, default=None,
+                    help="check only this spec (repeatable; default: all of them)")
     ap.add_argument("--max-parallel", type=int, default=usable_cores(), help="jobs at once (default: the cores this process may use)")
     return ap
 
@@ -322,13 +335,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.keep is not None and args.keep.exists() and any(args.keep.iterdir()):
         print(f"error: --keep {args.keep}: not empty (the check runs fresh)", file=sys.stderr)
         return 2
+    specs = tuple(args.spec or SPECS)
     start = time.perf_counter()
     try:
         if args.keep is not None:
-            fresh = run_fresh(args.keep, args.max_parallel)
+            fresh = run_fresh(args.keep, args.max_parallel, specs)
         else:
             with tempfile.TemporaryDirectory(prefix="mile-bench-regression-") as work:
-                fresh = run_fresh(Path(work), args.max_parallel)
+                fresh = run_fresh(Path(work), args.max_parallel, specs)
     except RegressionError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1

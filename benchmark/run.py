@@ -2,11 +2,14 @@
 
 python -m benchmark.run ablations/latent_dim.yaml [--profile ci|small|paper]
     [--launcher local|debug|slurm] [--seeds 0,1,2] [--results DIR] [--tables DIR] [--cache DIR]
-    [--dry-run] [--force] [--rerun-failed] [--max-parallel N] [--partial]
+    [--dry-run] [--force] [--rerun-failed] [--max-parallel N] [--partial] [--verify]
 
 Every unit is named by the hash of its resolved config (and an evaluation also by its
 checkpoint), so a rerun skips finished work, a killed run resumes, and changing one variant
-reruns only that variant. Records: results/<spec>/<profile>/; tables and plots:
+reruns only that variant; a training whose record is there but whose checkpoint is not (records
+come with the repository, checkpoints do not) reruns only when an evaluation still needs it.
+`--verify` reruns every unit from scratch in temporary folders and compares each metric with the
+records, within benchmark.regression's tolerances. Records: results/<spec>/<profile>/; tables and plots:
 paper_tables/<spec>/<profile>/; shards and checkpoints: the cache (MILE_BENCH_CACHE, .cache/).
 Exit codes: 0 done, 1 a unit failed or results are incomplete, 2 bad spec or arguments.
 """
@@ -48,6 +51,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--rerun-failed", action="store_true", help="rerun units whose last run failed")
     ap.add_argument("--max-parallel", type=int, default=usable_cores(), help="jobs at once (default: the cores this process may use)")
     ap.add_argument("--partial", action="store_true", help="render even if some seeds or settings are missing")
+    ap.add_argument("--verify", action="store_true",
+                    help="rerun every unit from scratch in temporary folders and compare its metrics with the records")
     return ap
 
 
@@ -87,6 +92,8 @@ def main(argv: list[str] | None = None) -> int:
     print(plan_text)
     if args.dry_run:
         return 0
+    if args.verify:
+        return verify(plan, ctx, launcher, args.max_parallel)
     start = time.perf_counter()
     reports = run_plan(plan, ctx, launcher, args.max_parallel, args.rerun_failed)
     print(summary_text(reports, results))
@@ -127,6 +134,30 @@ def describe(plan, costs: dict, max_parallel: int, cores: int | None = None) -> 
     lines.append(f"  estimated: {_duration(total)} of work, about {_duration(wall)} with {jobs} job(s) at once "
                  f"(profile cost figures, benchmark/conf/profile)")
     return "\n".join(lines)
+
+
+def verify(plan, ctx, launcher, max_parallel: int) -> int:
+    """Every unit of `plan` run fresh in a temporary records and cache folder, its metrics compared
+    with the records in ctx.results: 0 all reproduced, 1 some metric did not or a unit failed."""
+    import dataclasses
+    import tempfile
+
+    from benchmark.regression import check_one, snapshot
+    from benchmark.specs.runner import run_plan, summary_text
+
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="mile-bench-verify-") as work:
+        fresh = dataclasses.replace(ctx, results=str(Path(work) / "results"), cache=str(Path(work) / "cache"),
+                                    force=False)
+        reports = run_plan(plan, fresh, launcher, max_parallel)
+        if any(r.failed or r.blocked for r in reports.values()):
+            print(summary_text(reports, Path(fresh.results)), file=sys.stderr)
+            return 1
+        code, report = check_one(snapshot(plan, Path(ctx.results)), snapshot(plan, Path(fresh.results)),
+                                 f"the records in {ctx.results}")
+    print(report)
+    print(f"{plan.spec.spec} on {plan.profile}: verified in {time.perf_counter() - start:.0f} s")
+    return code
 
 
 def _duration(seconds: float) -> str:

@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import pytest
 
+from benchmark import kernels
 from benchmark.sim.road_map import build_road_map
 from benchmark.sim.town import parse_town
+
+# The ci profile's kernels, before any test's first tensor operation: the tests train and drive ci
+# models in this process, and torch fixes its kernels at the first one (benchmark/kernels.py).
+kernels.use("portable")
 
 
 def cross_town(vehicles=(0.0, 0.0), pedestrians=(0.0, 0.0), junction: str = "signalised") -> dict:

@@ -32,7 +32,7 @@ from benchmark.profiles import profile_from
 from benchmark.specs import units
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.specs.plan import run_dir
-from benchmark.specs.units import checkpoint_sha256
+from benchmark.specs.units import weights_sha256
 from benchmark.train import __main__ as train_cli
 from benchmark.train.loop import CHECKPOINT, TrainingError, train
 
@@ -283,8 +283,8 @@ def test_two_runners_on_one_results_folder_train_once_and_agree(two_runners):
     assert r.steps_by_a == list(range(STEPS))
     assert [e["step"] for e in log_of(run_dir(r.root / "cache", trained["hash"]))] == STEPS_LOGGED
     evaluation = next(rec for rec in recs.values() if rec["stage"] == "evaluate")
-    assert evaluation["checkpoint_sha256"] == trained["checkpoint_sha256"] \
-        == checkpoint_sha256(r.root / "cache", trained["hash"])
+    assert evaluation["weights_sha256"] == trained["weights_sha256"] \
+        == weights_sha256(r.root / "cache", trained["hash"])
     assert "MILE" in (r.root / "tables" / "faults" / "ci" / "t.md").read_text()
 
 
@@ -312,7 +312,7 @@ def test_a_half_written_record_reruns_only_its_unit(two_runners, tmp_path, capsy
     assert after.keys() == before.keys()
     assert all(after[k] == before[k] for k in before if k != train_record.name)
     lost, redone = json.loads(before[train_record.name]), json.loads(after[train_record.name])
-    assert redone["status"] == "done" and redone["checkpoint_sha256"] == lost["checkpoint_sha256"]
+    assert redone["status"] == "done" and redone["weights_sha256"] == lost["weights_sha256"]
     assert redone["metrics"] == pytest.approx(lost["metrics"], rel=1e-6)  # final_loss too, not NaN
 
 

@@ -6,13 +6,13 @@ from __future__ import annotations
 import copy
 import json
 import math
-import re
 from pathlib import Path
 
 import pytest
 
 from benchmark import regression
 from benchmark.regression import TOLERANCES, Row, Tolerance, check, compare, snapshot, update, write_reference
+from benchmark.config import compose
 from benchmark.specs.paths import REPO, SPECS_DIR
 from benchmark.specs.plan import expand
 from benchmark.specs.schema import load_spec
@@ -124,7 +124,7 @@ def test_update_writes_the_fresh_run_and_says_what_changed(tmp_path):
 
 def test_main_fails_then_updates_then_passes(tmp_path, monkeypatch, capsys):
     fresh = {"components": snap(), "deployment": snap("deployment")}
-    monkeypatch.setattr(regression, "run_fresh", lambda work, max_parallel: copy.deepcopy(fresh))
+    monkeypatch.setattr(regression, "run_fresh", lambda work, max_parallel, specs: copy.deepcopy(fresh))
     args = ["--reference", str(tmp_path / "ref")]
     assert regression.main(args) == 2
     assert regression.main([*args, "--update"]) == 0
@@ -139,7 +139,7 @@ def test_main_fails_then_updates_then_passes(tmp_path, monkeypatch, capsys):
 
 
 def test_bad_arguments_exit_2_before_running(tmp_path, monkeypatch):
-    monkeypatch.setattr(regression, "run_fresh", lambda work, max_parallel: pytest.fail("must not run"))
+    monkeypatch.setattr(regression, "run_fresh", lambda work, max_parallel, specs: pytest.fail("must not run"))
     (tmp_path / "old.json").write_text("{}")
     assert regression.main(["--keep", str(tmp_path), "--reference", str(tmp_path / "ref")]) == 2  # not fresh
     assert regression.main(["--max-parallel", "0", "--reference", str(tmp_path / "ref")]) == 2
@@ -150,7 +150,7 @@ def test_snapshot_keeps_compared_metrics_and_names_collections_by_position(tmp_p
     for unit in plan.all():
         metrics = {"frames": 320, "shards": 8} if unit.stage == "collect" else {"val_kl": 1.0, "steps": 150} \
             if unit.stage == "train" else {"driving_score": 50.0, "inference_hz": 300.0}
-        (tmp_path / f"{unit.id}.json").write_text(json.dumps({"metrics": metrics}))
+        (tmp_path / f"{unit.id}.json").write_text(json.dumps({"status": "done", "metrics": metrics}))
     data = snapshot(plan, tmp_path)
     assert data["spec"] == "deployment" and data["seeds"] == list(regression.SEEDS) and "commit" in data["git"]
     assert list(data["units"])[:2] == ["collect data 0", "train mile seed 0"]
@@ -158,18 +158,18 @@ def test_snapshot_keeps_compared_metrics_and_names_collections_by_position(tmp_p
     assert all(u["metrics"] == {"driving_score": 50.0} for n, u in data["units"].items() if n.startswith("evaluate"))
 
 
-@pytest.mark.parametrize("kernels", sorted(p.name for p in REFERENCES.iterdir()))
 @pytest.mark.parametrize("spec", regression.SPECS)
-def test_the_committed_reference_covers_every_unit_of_the_check(spec, kernels):
-    """Each committed reference (one per CPU kernel family) was made from this spec and seeds: the
-    same units, every metric with a tolerance (a spec edit that adds or drops units needs `--update`)."""
-    ref = json.loads((REFERENCES / kernels / f"{spec}.json").read_text())
+def test_the_committed_reference_covers_every_unit_of_the_check(spec):
+    """The committed reference was made from this spec and seeds: the same units, every metric with
+    a tolerance (a spec edit that adds or drops units needs `--update`)."""
+    ref = json.loads((REFERENCES / f"{spec}.json").read_text())
     plan = expand(load_spec(SPECS_DIR / f"{spec}.yaml"), regression.PROFILE, regression.SEEDS)
     assert ref["spec"] == spec and ref["seeds"] == list(regression.SEEDS) and ref["git"]["commit"]
     assert list(ref["units"]) == [regression.label(plan, u) for u in plan.all()]
     assert all(set(u["metrics"]) <= set(TOLERANCES) and u["metrics"] for u in ref["units"].values())
 
 
-def test_the_reference_folder_is_in_the_repository_per_kernel_family():
-    assert REFERENCES / regression.kernels() == Path(regression.parser().get_default("reference"))
-    assert re.fullmatch(r"[a-z0-9-]+", regression.kernels())
+def test_one_reference_folder_serves_every_cpu():
+    assert REFERENCES == Path(regression.parser().get_default("reference"))
+    assert sorted(p.name for p in REFERENCES.iterdir()) == [f"{spec}.json" for spec in sorted(regression.SPECS)]
+    assert compose(["profile=ci"]).kernels == "portable"

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -158,3 +159,54 @@ def test_the_local_launcher_runs_no_more_trainings_than_the_cores_hold():
     assert {u.payload["config"]["train"]["threads"] for u in train} == {2}
     assert [jobs_at_once(train, 2, cores) for cores in (1, 2, 3, 4)] == [1, 1, 1, 2]
     assert [jobs_at_once(evaluate, p, 2) for p in (1, 2, 8)] == [1, 2, 2]
+
+
+def test_committed_records_are_a_cache_without_their_checkpoints(first_run, tmp_path, capsys):
+    """A fresh clone has the records but no checkpoints: everything is cached and rendered, nothing
+    is rewritten; an evaluation whose record is gone retrains its model (same weights, by the
+    portable kernels of ci) and reruns alone, and the records it reproduces keep their bytes."""
+    root, args, _, _ = first_run
+    results = tmp_path / "results"
+    shutil.copytree(root / "results", results)
+    folder = results / "tiny" / "ci"
+    before = {p.name: p.read_bytes() for p in folder.glob("*.json")}
+    clone = [args[0], "--profile", "ci", "--launcher", "debug", "--results", str(results),
+             "--tables", str(tmp_path / "tables"), "--cache", str(tmp_path / "empty-cache")]
+    assert main(clone) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^\s*train\s+4\s+4\s+0\s+0\s+0$", out, re.M), out
+    assert re.search(r"^\s*evaluate\s+6\s+6\s+0\s+0\s+0$", out, re.M), out
+    assert (tmp_path / "tables" / "tiny" / "ci" / "table2.md").exists()
+    assert {p.name: p.read_bytes() for p in folder.glob("*.json")} == before
+
+    lost = next(p for p in folder.glob("evaluate-*.json")
+                if json.loads(p.read_text())["payload"].get("variant") == "mile")
+    lost.unlink()
+    assert main(clone) == 0
+    out = capsys.readouterr().out
+    assert re.search(r"^\s*train\s+4\s+3\s+1\s+0\s+0$", out, re.M), out  # the lost evaluation's model
+    assert re.search(r"^\s*evaluate\s+6\s+5\s+1\s+0\s+0$", out, re.M), out
+    after = {p.name: p.read_bytes() for p in folder.glob("*.json")}
+    assert {k: v for k, v in after.items() if k != lost.name} == {k: v for k, v in before.items() if k != lost.name}
+    timing = ("inference_hz",)
+    redone, first = json.loads(after[lost.name]), json.loads(before[lost.name])
+    assert redone["weights_sha256"] == first["weights_sha256"]
+    assert {k: v for k, v in redone["metrics"].items() if k not in timing} == \
+        {k: v for k, v in first["metrics"].items() if k not in timing}
+
+
+def test_verify_reruns_a_spec_and_names_what_did_not_reproduce(first_run, tmp_path, capsys):
+    root, args, _, _ = first_run
+    results = tmp_path / "results"
+    shutil.copytree(root / "results", results)
+    verify = [args[0], "--profile", "ci", "--launcher", "debug", "--results", str(results), "--seeds", "0", "--verify"]
+    assert main(verify) == 0
+    assert re.search(r"OK: all \d+ metrics of 6 units reproduce", capsys.readouterr().out)
+    path = next(p for p in (results / "tiny" / "ci").glob("train-*.json")
+                if json.loads(p.read_text())["payload"]["config"]["seed"] == 0)
+    record = json.loads(path.read_text())
+    record["metrics"]["final_loss"] += 1e-3
+    path.write_text(json.dumps(record))
+    assert main(verify) == 1
+    out = capsys.readouterr().out
+    assert "NOT REPRODUCED: 1 of" in out and "final_loss" in out

@@ -78,12 +78,12 @@ def test_speed_change_windows_are_drawn_event_repeat_times(data_root, uninterrup
         check_config(compose(["profile=ci", "+train.event_repeat=0"]))  # before any data is collected
 
 
-def test_auto_precision_is_bf16_where_the_cpu_computes_it_natively():
-    """Read against the kernel's CPU flags: an AVX2-only CPU emulates bf16 (8x slower than fp32 for
-    small MILE), one with AVX-512 BF16 or AMX runs it natively."""
+def test_auto_precision_is_bf16_only_where_the_cpu_has_amx():
+    """Read against the kernel's CPU flags: bf16 is 8x slower than fp32 for small MILE on an
+    AVX2-only CPU and 2x slower with AVX-512 BF16 but no AMX."""
     flags = set(next(line for line in Path("/proc/cpuinfo").read_text().splitlines()
                      if line.startswith("flags")).split(":")[1].split())
-    native = bool(flags & {"avx512_bf16", "amx_bf16"})
+    native = "amx_tile" in flags
     cpu = torch.device("cpu")
     assert resolve_precision("auto", cpu) == ("bf16" if native else "fp32")
     assert [resolve_precision(p, cpu) for p in ("bf16", "fp32")] == ["bf16", "fp32"]

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from omegaconf import OmegaConf
 
+from benchmark import kernels
 from benchmark.models.registry import build_model
 from benchmark.profiles import profile_from
 from benchmark.sensors.suite import SensorConfig
@@ -54,6 +55,7 @@ def load_checkpoint(path: str | Path) -> tuple[torch.nn.Module, object, dict]:
                                   "(give a run folder of benchmark.train, or its checkpoint.pt)")
     cfg = OmegaConf.load(run / "config.yaml")
     profile = profile_from(cfg)
+    kernels.use(profile.kernels)  # before the model's first tensor operation
     model = build_model(cfg.model, profile.sensors)
     ckpt = torch.load(weights, map_location="cpu", weights_only=False)
     model.load_state_dict(ckpt["model"])

@@ -59,15 +59,18 @@ def locked(path: Path) -> Iterator[None]:
 
 @lru_cache(maxsize=1)
 def environment() -> dict:
-    """Host, Python, package versions and the git state of the checkout that ran a unit."""
+    """Host, Python, package versions, the git state of the checkout and the CPU kernels (the CPU's
+    name among them) that ran a unit."""
     versions = {}
     for name in PACKAGES:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
+    from benchmark import kernels
+
     return {"host": socket.gethostname(), "python": sys.version.split()[0], "platform": platform.platform(),
-            "versions": versions, "git": git_state()}
+            "versions": versions, "git": git_state(), "kernels": kernels.describe()}
 
 
 def git_state() -> dict:

@@ -12,7 +12,7 @@ from pathlib import Path
 from tqdm import tqdm
 
 from benchmark.specs.launchers import LauncherConfig, launch
-from benchmark.specs.plan import STAGES, Plan, Unit
+from benchmark.specs.plan import STAGES, Plan, Unit, run_dir
 from benchmark.specs.records import read_json
 from benchmark.specs.units import Context, is_current
 
@@ -27,7 +27,7 @@ class StageReport:
 
 
 def status(unit: Unit, ctx: Context, rerun_failed: bool) -> str:
-    """cached | failed (kept: a deterministic error would repeat) | todo."""
+    """cached | failed (kept: a deterministic error would repeat) | todo, by the unit's own record."""
     record = read_json(ctx.record_path(unit))
     if not ctx.force and is_current(record, unit, ctx):
         return "cached"
@@ -35,6 +35,18 @@ def status(unit: Unit, ctx: Context, rerun_failed: bool) -> str:
             and not rerun_failed and not ctx.force:
         return "failed"
     return "todo"
+
+
+def statuses(plan: Plan, ctx: Context, rerun_failed: bool = False) -> dict[str, str]:
+    """Unit id -> status. A cached training whose checkpoint is not in the cache (its record came
+    with the repository) runs again only when an evaluation still to run needs its weights."""
+    out = {u.id: status(u, ctx, rerun_failed) for u in plan.all()}
+    needed = {f"train-{u.payload['train']}" for u in plan.units["evaluate"]
+              if out[u.id] == "todo" and "train" in u.payload}
+    for unit in plan.units["train"]:
+        if unit.id in needed and out[unit.id] == "cached" and not (run_dir(Path(ctx.cache), unit.key) / "checkpoint.pt").exists():
+            out[unit.id] = "todo"
+    return out
 
 
 def step_share(config: dict) -> float:
@@ -46,10 +58,10 @@ def step_share(config: dict) -> float:
 
 def estimate(plan: Plan, ctx: Context, cost: dict, rerun_failed: bool = False) -> dict[str, dict]:
     """Per stage: units, cached, to run and the estimated seconds of what is to run."""
-    out = {}
+    out, state_of = {}, statuses(plan, ctx, rerun_failed)
     for stage in STAGES:
         units = plan.units[stage]
-        states = [status(u, ctx, rerun_failed) for u in units]
+        states = [state_of[u.id] for u in units]
         todo = [u for u, state in zip(units, states) if state == "todo"]
         routes = sum(len(s["routes"]) for u in todo for s in u.payload.get("settings", []))
         if stage == "evaluate":
@@ -67,6 +79,7 @@ def run_plan(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: i
     reports: dict[str, StageReport] = {}
     bad: set[str] = set()  # unit ids that failed or were blocked
     for stage in STAGES:
+        state_of = statuses(plan, ctx, rerun_failed)  # after the stage before: a retrained model's evaluations
         units = plan.units[stage]
         report = reports[stage] = StageReport(total=len(units))
         todo = []
@@ -75,7 +88,7 @@ def run_plan(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: i
                 report.blocked.append(unit.name)
                 bad.add(unit.id)
                 continue
-            state = status(unit, ctx, rerun_failed)
+            state = state_of[unit.id]
             if state == "cached":
                 report.cached += 1
             elif state == "failed":

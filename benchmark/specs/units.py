@@ -44,7 +44,8 @@ def execute(unit: Unit, ctx: Context) -> dict:
     path = ctx.record_path(unit)
     with locked(Path(ctx.results) / ".locks" / f"{unit.id}.lock"):
         record = read_json(path)
-        if not ctx.force and is_current(record, unit, ctx):  # another runner finished it meanwhile
+        weights = unit.stage != "train" or weights_sha256(Path(ctx.cache), unit.key) is not None
+        if not ctx.force and is_current(record, unit, ctx) and weights:  # another runner finished it meanwhile
             return record
         start = time.perf_counter()
         try:
@@ -56,37 +57,57 @@ def execute(unit: Unit, ctx: Context) -> dict:
                   "payload": unit.payload, "status": status, "error": error, **result,
                   "wall_seconds": round(time.perf_counter() - start, 2), "finished_at": time.time(),
                   **environment()}
+        if record["status"] == "done" and _outcome(record) == _outcome(read_json(path) or {}):
+            return read_json(path)  # reproduced: the record of its first making stays as it is
         write_json(path, record)
         return record
 
 
+PROVENANCE = ("wall_seconds", "finished_at", "host", "python", "platform", "versions", "git", "kernels")
+
+
+def _outcome(record: dict) -> dict:
+    """What a record says a unit computed, without when, where and by which checkout it ran."""
+    return {k: v for k, v in record.items() if k not in PROVENANCE}
+
+
 def is_current(record: dict | None, unit: Unit, ctx: Context) -> bool:
-    """A finished record counts while its hash matches and, for an evaluation, its checkpoint is
-    the one on disk now (a retrained model makes its evaluations stale)."""
+    """A finished record counts while its hash matches. An evaluation's also needs its checkpoint:
+    the one on disk now when there is one (a retrained model makes its evaluations stale), else
+    the one its training's record names (committed records, whose checkpoints are in another
+    cache). A training's record counts without its checkpoint; the runner retrains it when an
+    evaluation still to run needs the weights (runner.statuses)."""
     if record is None or record.get("hash") != unit.key or record.get("status") != "done":
         return False
     if unit.stage == "evaluate" and "train" in unit.payload:
-        return record.get("checkpoint_sha256") == checkpoint_sha256(Path(ctx.cache), unit.payload["train"])
-    if unit.stage == "train":
-        return (run_dir(Path(ctx.cache), unit.key) / "checkpoint.pt").exists()
+        on_disk = weights_sha256(Path(ctx.cache), unit.payload["train"])
+        if on_disk is None:
+            on_disk = (read_json(Path(ctx.results) / f"train-{unit.payload['train']}.json") or {}).get("weights_sha256")
+        return on_disk is not None and record.get("weights_sha256") == on_disk
     return True
 
 
-def checkpoint_sha256(cache: Path, train_key: str) -> str | None:
+def weights_sha256(cache: Path, train_key: str) -> str | None:
+    """The sha256 of a training's weights (names, dtypes, shapes and values of the checkpoint's
+    model tensors), None before it has a checkpoint. Of the weights, not the file: a retrained
+    model with the same weights keeps its evaluations current whatever else torch.save wrote."""
     path = run_dir(cache, train_key) / "checkpoint.pt"
     if not path.exists():
         return None
     stat = path.stat()
-    return _sha256(str(path), stat.st_mtime_ns, stat.st_size)
+    return _weights_sha256(str(path), stat.st_mtime_ns, stat.st_size)
 
 
 @lru_cache(maxsize=256)
-def _sha256(path: str, mtime_ns: int, size: int) -> str:
+def _weights_sha256(path: str, mtime_ns: int, size: int) -> str:
     """Hashed once per file version: a plan checks one checkpoint for each of its evaluations."""
+    import torch
+
     h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
+    for name, tensor in torch.load(path, map_location="cpu", weights_only=False)["model"].items():
+        tensor = tensor.detach().contiguous()
+        h.update(f"{name}:{tensor.dtype}:{tuple(tensor.shape)}".encode())
+        h.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
     return h.hexdigest()
 
 
@@ -115,8 +136,9 @@ def _train(unit: Unit, ctx: Context) -> dict:
         shutil.rmtree(run_dir(cache, unit.key), ignore_errors=True)
     result = train(OmegaConf.create(unit.payload["config"]), run_dir(cache, unit.key), cache / "data", quiet=True,
                    make_driver=student_driver)
-    return {"metrics": result, "checkpoint": str(run_dir(cache, unit.key)),
-            "checkpoint_sha256": checkpoint_sha256(cache, unit.key)}
+    precision = result.pop("precision")
+    return {"metrics": result, "precision": precision, "checkpoint": str(run_dir(Path("$MILE_BENCH_CACHE"), unit.key)),
+            "weights_sha256": weights_sha256(cache, unit.key)}
 
 
 def _evaluate(unit: Unit, ctx: Context) -> dict:
@@ -139,7 +161,7 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
             return Privileged(p["agent"])
     else:
         cache = Path(ctx.cache)
-        extra["checkpoint_sha256"] = checkpoint_sha256(cache, p["train"])
+        extra["weights_sha256"] = weights_sha256(cache, p["train"])
         model, profile, cfg = load_checkpoint(run_dir(cache, p["train"]))
         T = int(cfg.train.sequence_length)
 

@@ -35,6 +35,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from benchmark import kernels
 from benchmark.config import ConfigError, build, typed
 from benchmark.data.collect import DataConfig, DriverFactory, collect
 from benchmark.data.dataset import FIELDS, SequenceDataset
@@ -81,9 +82,11 @@ def check_config(cfg: DictConfig) -> None:
     or value fails naming it (ConfigError, TownError) before any work: train() would meet a bad
     model value only after collecting the data, and a bad seed as a bare ValueError."""
     typed(int, cfg.seed, "seed")
-    build(TrainConfig, cfg.train, "train")
+    tcfg = build(TrainConfig, cfg.train, "train")
     model_config(cfg.model)
-    profile_from(cfg)
+    if profile_from(cfg).kernels == "portable" and tcfg.threads != 1:
+        raise ConfigError(f"train.threads: portable kernels compute on one thread (a reduction split over more "
+                          f"sums in another order), got {tcfg.threads}")
 
 
 def seed_everything(seed: int) -> None:
@@ -136,16 +139,16 @@ def collate(items: list[dict[str, torch.Tensor]], device: torch.device) -> dict[
 
 
 def resolve_precision(precision: str, device: torch.device) -> str:
-    """`auto`: bf16 where the hardware computes it natively (a CPU with AVX-512 BF16 or AMX, a GPU
-    that supports it), else fp32 on a CPU and fp16 on an older GPU. Without native bf16, oneDNN
-    emulates it: a small MILE step on an AVX2-only CPU took 7.7 s in bf16 and 0.90 s in fp32
-    (python -m benchmark.bench train --profile small [--precision bf16])."""
+    """`auto`: on a GPU, bf16 where it is supported, else fp16; on a CPU, bf16 only where it has AMX
+    tiles, else fp32. AVX-512 BF16 alone does not pay: a small MILE step on an AMD EPYC with
+    AVX-512 BF16 and no AMX ran about 2x slower in bf16 than in fp32, and on an AVX2-only CPU, where
+    oneDNN emulates bf16, 8x slower (python -m benchmark.bench train --profile small times both)."""
     if precision != "auto":
         return precision
     if device.type == "cuda":
         return "bf16" if torch.cuda.is_bf16_supported() else "fp16"
-    native = ("_is_avx512_bf16_supported", "_is_amx_tile_supported")  # private; an older torch lacks them
-    return "bf16" if any(getattr(torch.cpu, name, lambda: False)() for name in native) else "fp32"
+    amx = getattr(torch.cpu, "_is_amx_tile_supported", lambda: False)  # private; an older torch lacks it
+    return "bf16" if amx() else "fp32"
 
 
 def autocast(device: torch.device, precision: str):
@@ -203,8 +206,10 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
           make_driver: Callable[[Path], DriverFactory] | None = None) -> dict:
     """Train cfg.model on the profile's data into `out`; resumes from out/checkpoint.pt. A model
     with on-policy rounds needs `make_driver` (benchmark.evaluate.on_policy.student_driver)."""
+    check_config(cfg)
     tcfg = build(TrainConfig, cfg.train, "train")
     profile = profile_from(cfg)
+    kernels.use(profile.kernels)  # before the first tensor operation
     torch.set_num_threads(tcfg.threads)
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     out.mkdir(parents=True, exist_ok=True)
@@ -312,7 +317,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
             data, pool, on_policy_frames = training_data(phase)
     bar.close()
     log.close()
-    result = {"final_loss": last.get("total", math.nan), "steps": step,
+    result = {"final_loss": last.get("total", math.nan), "steps": step, "precision": precision,
               **({"on_policy_frames": on_policy_frames} if on_policy_frames else {}),
               **({"coach_ppo": coach_summary(out)} if ppo is not None and ppo.iterations else {}),
               **open_loop(model, root, val_shards, window, fields, device, precision)}

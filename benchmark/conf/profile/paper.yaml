@@ -6,4 +6,5 @@ defaults:
   - override /data: paper
   - override /eval: paper
 profile: paper
+kernels: native  # the fastest kernels this CPU has (benchmark/kernels.py)
 cost: {collect: 3600, train: 86400, route: 120}  # seconds per unit (per route driven), for --dry-run: rough, GPU

@@ -1,0 +1,89 @@
+"""Which CPU kernels torch computes with: `native` (the fastest this CPU has) or `portable` (the
+same floats on every x86-64 CPU), chosen by the profile's `kernels` key (`ci` is portable).
+
+fp32 results depend on the kernels that compute them: ATen's vectorised loops are compiled once
+per instruction set (default, AVX2, AVX-512) and picked at run time by the CPU; oneDNN picks its
+convolutions by ISA (AVX2, AVX-512, AMX); MKL's GEMMs by CPU and vendor; and the reductions split
+their work by thread count. Each sums in its own order, and 150 training steps of a tiny model
+carry the last digits into other weights and other closed-loop rollouts. Portable mode pins all
+of them: ATen's `default` loops (plain x86-64), oneDNN and NNPACK off (convolutions fall back to
+ATen's im2col + GEMM), MKL's conditional numerical reproducibility (`MKL_CBWR=COMPATIBLE`, the
+same code path on every Intel or compatible CPU), and one intra-op thread. It costs about 2x in
+speed (docs/reliability.md). The ATen and MKL choices are made once per process, at the first
+kernel torch dispatches, so `use("portable")` must come before any tensor operation.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+
+KERNELS = ("native", "portable")
+PORTABLE_ENV = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
+_MKL_CBWR_BRANCH, _MKL_CBWR_AUTO = 1, 1  # mkl_service.h
+
+
+class KernelError(RuntimeError):
+    """Portable kernels asked for after torch had already picked native ones in this process."""
+
+
+def use(kernels: str) -> None:
+    """Make torch compute with `kernels` from now on in this process."""
+    if kernels not in KERNELS:
+        raise ValueError(f"kernels must be one of {', '.join(KERNELS)}, got {kernels!r}")
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
+    if kernels == "native":
+        import torch
+
+        torch.backends.mkldnn.enabled = True
+        torch.backends.nnpack.set_flags(True)
+        return
+    os.environ.update(PORTABLE_ENV)
+    import torch
+
+    torch.backends.mkldnn.enabled = False
+    torch.backends.nnpack.set_flags(False)
+    torch.set_num_threads(1)
+    capability = torch.backends.cpu.get_cpu_capability()
+    if capability != "DEFAULT":
+        raise KernelError(f"portable kernels: torch already dispatches to {capability} in this process "
+                          "(choose the kernels before the first tensor operation)")
+    branch = mkl_cbwr_branch()
+    if branch == _MKL_CBWR_AUTO:
+        raise KernelError("portable kernels: MKL had already chosen its code path in this process "
+                          "(choose the kernels before the first tensor operation)")
+
+
+def mkl_cbwr_branch() -> int | None:
+    """MKL's numerical-reproducibility branch (1: auto, per CPU), read through the MKL that torch
+    links; None where that library does not export it (a torch built without MKL, not Linux)."""
+    import torch
+
+    library = Path(torch.__file__).parent / "lib" / "libtorch_cpu.so"
+    try:
+        return int(ctypes.CDLL(str(library)).mkl_serv_cbwr_get(_MKL_CBWR_BRANCH))
+    except (OSError, AttributeError):
+        return None
+
+
+def describe() -> dict:
+    """What the floats of this process depend on, for a record: the CPU, ATen's kernel family,
+    whether oneDNN is on, MKL's branch and the intra-op threads."""
+    import torch
+
+    return {"cpu": cpu_name(), "aten": torch.backends.cpu.get_cpu_capability().lower(),
+            "onednn": torch.backends.mkldnn.enabled, "mkl_cbwr": mkl_cbwr_branch(), "threads": torch.get_num_threads()}
+
+
+def cpu_name() -> str:
+    """The CPU's model name (/proc/cpuinfo), else the platform's processor string."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or platform.machine()
