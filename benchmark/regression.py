@@ -141,8 +141,8 @@ def run_fresh(work: Path, max_parallel: int, specs: tuple[str, ...] = SPECS) -> 
         if any(r.failed or r.blocked for r in reports.values()):
             raise RegressionError(f"{name}: the fresh run failed\n{summary_text(reports, results)}")
         print(f"{name}: {len(plan.all())} units in {time.perf_counter() - start:.0f} s", flush=True)
-        native = [u.name for u in plan.all() if u.stage != "collect"
-                  and (read_json(results / f"{u.id}.json") or {}).get("kernels", {}).get("aten") != "default"]
+        native = [u.name for u in plan.all()
+                  if (read_json(results / f"{u.id}.json") or {}).get("kernels", {}).get("aten") != "default"]
         if native:
             raise RegressionError(f"{name}: {len(native)} unit(s) did not compute with portable kernels, "
                                   f"e.g. {native[0]}: a reference holds only for the ci profile's kernels")

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from benchmark import kernels
 from benchmark.specs.plan import Unit, run_dir
 from benchmark.specs.records import environment, locked, read_json, write_json
 
@@ -119,6 +120,7 @@ def _collect(unit: Unit, ctx: Context) -> dict:
     from benchmark.profiles import profile_from
 
     profile = profile_from(OmegaConf.create(unit.payload["config"]))
+    kernels.use(profile.kernels)  # the plan's every unit computes (and records) with its profile's kernels
     root = collect(profile.data, Path(ctx.cache) / "data", quiet=True)
     manifest = read_json(root / "manifest.json") or {}
     return {"metrics": {"shards": len(manifest.get("shards", [])), "frames": manifest.get("frames")}}
@@ -156,6 +158,7 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     extra = {}
     if "agent" in p:
         profile = get_profile(p["profile"])
+        kernels.use(profile.kernels)  # a privileged agent computes no tensors; its record says the plan's kernels
 
         def make_agent():
             return Privileged(p["agent"])
