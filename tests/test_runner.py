@@ -195,18 +195,24 @@ def test_committed_records_are_a_cache_without_their_checkpoints(first_run, tmp_
         {k: v for k, v in first["metrics"].items() if k not in timing}
 
 
-def test_verify_reruns_a_spec_and_names_what_did_not_reproduce(first_run, tmp_path, capsys):
-    root, args, _, _ = first_run
-    results = tmp_path / "results"
-    shutil.copytree(root / "results", results)
-    verify = [args[0], "--profile", "ci", "--launcher", "debug", "--results", str(results), "--seeds", "0", "--verify"]
-    assert main(verify) == 0
-    assert re.search(r"OK: all \d+ metrics of 6 units reproduce", capsys.readouterr().out)
-    path = next(p for p in (results / "tiny" / "ci").glob("train-*.json")
-                if json.loads(p.read_text())["payload"]["config"]["seed"] == 0)
+def test_verify_reruns_a_spec_and_names_what_did_not_reproduce(tmp_path, capsys):
+    """One model and one route: --verify reruns collection, training and driving from scratch; of
+    the records, one moved by hand, it names that metric alone (every other one reproduced)."""
+    spec = {"spec": "one", "version": 1, "reproduces": "Table 2", "seeds": [0],
+            "variants": [{"name": "mile", "label": "MILE", "overrides": STEPS}],
+            "eval": {"settings": [{"town": "Town05", "routes": [0]}], "weathers": ["CloudyNoon"]},
+            "render": [{"kind": "table", "name": "t", "baseline": None}]}
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    run = [str(path), "--profile", "ci", "--launcher", "debug", "--results", str(tmp_path / "results"),
+           "--tables", str(tmp_path / "tables"), "--cache", str(tmp_path / "cache")]
+    assert main(run) == 0
+    capsys.readouterr()
+    path = next((tmp_path / "results" / "one" / "ci").glob("train-*.json"))
     record = json.loads(path.read_text())
     record["metrics"]["final_loss"] += 1e-3
     path.write_text(json.dumps(record))
-    assert main(verify) == 1
+    assert main([*run, "--verify"]) == 1
     out = capsys.readouterr().out
-    assert "NOT REPRODUCED: 1 of" in out and "final_loss" in out
+    assert re.search(r"NOT REPRODUCED: 1 of \d\d metrics differ", out) and "train mile seed 0" in out, out
+    assert "final_loss" in out and "driving_score" not in out
