@@ -216,3 +216,17 @@ def test_verify_reruns_a_spec_and_names_what_did_not_reproduce(tmp_path, capsys)
     out = capsys.readouterr().out
     assert re.search(r"NOT REPRODUCED: 1 of \d\d metrics differ", out) and "train mile seed 0" in out, out
     assert "final_loss" in out and "driving_score" not in out
+
+
+def test_a_record_reproduced_but_for_timing_and_provenance_is_the_same_outcome():
+    from benchmark.specs.units import _outcome
+
+    first = {"hash": "e0", "status": "done", "metrics": {"driving_score": 40.0, "inference_hz": 51.2},
+             "routes": [{"route": 0, "driving_score": 40.0, "wall_seconds": 3.1}], "wall_seconds": 9.0,
+             "host": "a", "kernels": {"cpu": "AMD EPYC"}, "git": {"commit": "0123"}}
+    again = {**first, "metrics": {"driving_score": 40.0, "inference_hz": 48.7},
+             "routes": [{"route": 0, "driving_score": 40.0, "wall_seconds": 3.4}], "wall_seconds": 9.6,
+             "host": "b", "kernels": {"cpu": "Intel Xeon"}, "git": {"commit": "4567"}}
+    assert _outcome(again) == _outcome(first)
+    moved = {**again, "metrics": {"driving_score": 40.5, "inference_hz": 48.7}}
+    assert _outcome(moved) != _outcome(first)

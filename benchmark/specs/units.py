@@ -65,11 +65,15 @@ def execute(unit: Unit, ctx: Context) -> dict:
 
 
 PROVENANCE = ("wall_seconds", "finished_at", "host", "python", "platform", "versions", "git", "kernels")
+TIMING = ("inference_hz", "wall_seconds")  # measured rates and times, in the metrics and per route: no rerun repeats them
 
 
 def _outcome(record: dict) -> dict:
-    """What a record says a unit computed, without when, where and by which checkout it ran."""
-    return {k: v for k, v in record.items() if k not in PROVENANCE}
+    """What a record says a unit computed, without when, where, how fast and by which checkout it ran."""
+    out = {k: v for k, v in record.items() if k not in PROVENANCE}
+    out["metrics"] = {k: v for k, v in (record.get("metrics") or {}).items() if k not in TIMING}
+    out["routes"] = [{k: v for k, v in r.items() if k not in TIMING} for r in record.get("routes", [])]
+    return out
 
 
 def is_current(record: dict | None, unit: Unit, ctx: Context) -> bool:
