@@ -8,7 +8,10 @@ their work by thread count. Each sums in its own order, and 150 training steps o
 carry the last digits into other weights and other closed-loop rollouts. Portable mode pins all
 of them: ATen's `default` loops (plain x86-64), oneDNN and NNPACK off (convolutions fall back to
 ATen's im2col + GEMM), MKL's conditional numerical reproducibility (`MKL_CBWR=COMPATIBLE`, the
-same code path on every Intel or compatible CPU), and one intra-op thread. It costs about 2x in
+same code path on every Intel or compatible CPU), and one intra-op thread. NumPy, which the
+simulator and sensors compute with, is capped at its AVX2 loops for every profile, when the package
+is imported (benchmark/__init__.py): so the portable results hold on CPUs with AVX2, which every
+CPU this project runs on has (NumPy's SSE-only loops render other images). It costs about 2x in
 speed (docs/reliability.md). The ATen and MKL choices are made once per process, at the first
 kernel torch dispatches, so `use("portable")` must come before any tensor operation.
 """
@@ -20,6 +23,7 @@ import os
 from pathlib import Path
 
 KERNELS = ("native", "portable")
+NUMPY_CAPPED = ("X86_V4", "AVX512_ICL", "AVX512_SPR")  # NPY_DISABLE_CPU_FEATURES, set in benchmark/__init__.py
 PORTABLE_ENV = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
 _MKL_CBWR_BRANCH, _MKL_CBWR_AUTO = 1, 1  # mkl_service.h
 
@@ -53,6 +57,17 @@ def use(kernels: str) -> None:
     if branch == _MKL_CBWR_AUTO:
         raise KernelError("portable kernels: MKL had already chosen its code path in this process "
                           "(choose the kernels before the first tensor operation)")
+    wide = numpy_avx512()
+    if wide:
+        raise KernelError(f"portable kernels: NumPy dispatches to {', '.join(wide)} in this process "
+                          "(it was imported before benchmark, which caps it at AVX2)")
+
+
+def numpy_avx512() -> list[str]:
+    """NumPy's AVX-512 dispatch targets that are on in this process (none under benchmark's cap)."""
+    from numpy._core._multiarray_umath import __cpu_features__
+
+    return [name for name in NUMPY_CAPPED if __cpu_features__.get(name)]
 
 
 def mkl_cbwr_branch() -> int | None:
@@ -69,11 +84,12 @@ def mkl_cbwr_branch() -> int | None:
 
 def describe() -> dict:
     """What the floats of this process depend on, for a record: the CPU, ATen's kernel family,
-    whether oneDNN is on, MKL's branch and the intra-op threads."""
+    whether oneDNN is on, MKL's branch, the intra-op threads and NumPy's AVX-512 loops in use."""
     import torch
 
     return {"cpu": cpu_name(), "aten": torch.backends.cpu.get_cpu_capability().lower(),
-            "onednn": torch.backends.mkldnn.enabled, "mkl_cbwr": mkl_cbwr_branch(), "threads": torch.get_num_threads()}
+            "onednn": torch.backends.mkldnn.enabled, "mkl_cbwr": mkl_cbwr_branch(), "threads": torch.get_num_threads(),
+            "numpy_avx512": numpy_avx512()}
 
 
 def cpu_name() -> str:
