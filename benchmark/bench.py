@@ -25,7 +25,7 @@ from __future__ import annotations
 import os
 
 for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")  # one core: the budget the brief sets for the simulator
+    os.environ.setdefault(_var, "1")  # one core: the simulator's budget
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import argparse  # noqa: E402
@@ -39,7 +39,6 @@ import numpy as np  # noqa: E402
 
 from benchmark.kernels import KERNELS  # noqa: E402
 from benchmark.profiles import get_profile  # noqa: E402
-from benchmark.train.loop import PRECISIONS  # noqa: E402
 from benchmark import ENV_ID  # noqa: E402
 from benchmark.sim.expert import Expert  # noqa: E402
 
@@ -302,6 +301,8 @@ def main(argv: list[str] | None = None) -> int:
         bench_ppo(args.checkpoint, args.steps or 2048)
         return 0
     if args.what == "train":
+        from benchmark.train.loop import PRECISIONS  # torch only for the benches that train
+
         precisions = args.precision.split(",")
         bad = [p for p in precisions if p not in PRECISIONS]
         if bad:

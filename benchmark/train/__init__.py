@@ -1,2 +1,2 @@
-"""Training (issue 4): the loop, checkpoints and resume. May import benchmark.models and
+"""Training: the loop, checkpoints and resume. May import benchmark.models and
 benchmark.data; never benchmark.evaluate or later stages."""
