@@ -10,6 +10,9 @@ python -m benchmark.bench collect --profile small [--episodes 8] [--frames 100]
 python -m benchmark.bench train --profile small [--steps 20] [--precision fp32,bf16] [--kernels native|portable]
     training iterations/s and samples/s (frames) of MILE on the profile's batch shapes, in each
     precision (alternated in one run), and the precision train.precision=auto picks here.
+python -m benchmark.bench train --breakdown --profile small [--model mile|cilrs|...] [--steps 6]
+    per iteration: forward and backward ms and GFLOP of each part of the model, the losses and
+    glue, the optimiser step and data loading; the FLOP rate achieved against a large matmul's.
 python -m benchmark.bench deploy --checkpoint RUN_DIR [--steps 100] [--sequence-length 12]
     MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run.
 python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
@@ -33,6 +36,7 @@ import importlib  # noqa: E402
 import json  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
@@ -223,6 +227,58 @@ def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_na
           f"the profile trains in {resolve_precision(tcfg.precision, torch.device('cpu'))} (train.precision={tcfg.precision})")
 
 
+def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name: str | None) -> None:
+    """Per-part times and FLOPs of one training iteration (benchmark/train/breakdown.py), on real
+    batches of a small expert collection with the profile's sensors; a model that trains a
+    teacher and then a student is broken down in each phase."""
+    import tempfile
+    from dataclasses import replace
+
+    import torch
+
+    from benchmark import kernels
+    from benchmark.config import compose
+    from benchmark.data.collect import collect
+    from benchmark.data.dataset import SequenceDataset
+    from benchmark.models.registry import build_model
+    from benchmark.profiles import profile_from
+    from benchmark.train.breakdown import breakdown, table
+    from benchmark.train.loop import TrainConfig, collate, data_needs, optimizer_for, resolve_precision
+
+    cfg = compose([f"profile={profile_name}", f"model={model_name}"])
+    profile = profile_from(cfg)
+    kernels.use(kernels_name or profile.kernels)
+    tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
+    torch.set_num_threads(tcfg.threads)
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile.sensors)
+    optimizer = optimizer_for(model, tcfg)
+    precision = resolve_precision(tcfg.precision, torch.device("cpu"))
+    T = tcfg.sequence_length if cfg.model.get("recurrent", True) else 1
+    window, fields = data_needs(model, T)
+    B = tcfg.batch_size
+    with tempfile.TemporaryDirectory(prefix="mile-bench-breakdown-") as tmp:
+        data_cfg = replace(profile.data, episodes=2, frames=max(40, 2 * window * B // 2 + window))
+        data = SequenceDataset(collect(data_cfg, Path(tmp), workers=1, quiet=True), window, stride=1, fields=fields)
+        order = torch.randperm(len(data), generator=torch.Generator().manual_seed(0)).tolist()
+        start = time.perf_counter()
+        batches = [collate([data[i % len(data)] for i in order[k * B:(k + 1) * B] or order[:B]], torch.device("cpu"))
+                   for k in range(2)]
+        load_s = (time.perf_counter() - start) / len(batches)
+    params = sum(p.numel() for p in model.parameters()) / 1e6
+    info = kernels.describe()
+    print(f"training breakdown, profile {profile_name}: {model_name} {params:.1f}M parameters, batch {B} x {window} "
+          f"frames, {precision}, {tcfg.threads} threads, {kernels_name or profile.kernels} kernels "
+          f"(ATen {info['aten']}, oneDNN {'on' if info['onednn'] else 'off'}), {info['cpu']}")
+    phases = [("teacher", 0.0), ("student", 1.0)] if hasattr(model, "set_progress") else [("", None)]
+    for label, progress in phases:
+        if progress is not None:
+            model.set_progress(progress)
+            print(f" {label} phase")
+        for line in table(breakdown(model, optimizer, batches, precision, load_s, steps, tcfg.grad_clip)):
+            print(line)
+
+
 def bench_deploy(checkpoint: str, steps: int, sequence_length: int) -> None:
     """The expert drives; each mode's agent sees the same observations and its time is measured."""
     import torch
@@ -286,6 +342,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")
     ap.add_argument("--precision", default="fp32,bf16", help="train: the precisions to time, alternated (default fp32,bf16)")
     ap.add_argument("--kernels", default=None, choices=KERNELS, help="train: instead of the profile's kernels")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="train: time and FLOPs of each part of an iteration, and the share of a matmul's rate")
+    ap.add_argument("--model", default="mile", help="train --breakdown: the model (mile or a baseline)")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
     if args.what == "render":
@@ -307,7 +366,10 @@ def main(argv: list[str] | None = None) -> int:
         bad = [p for p in precisions if p not in PRECISIONS]
         if bad:
             ap.error(f"--precision: {bad[0]!r} is not one of {', '.join(PRECISIONS)}")
-        bench_train(args.profile, args.steps or 20, precisions, args.kernels)
+        if args.breakdown:
+            bench_breakdown(args.profile, args.model, args.steps or 6, args.kernels)
+        else:
+            bench_train(args.profile, args.steps or 20, precisions, args.kernels)
         return 0
     if args.what == "traffic":
         bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))

@@ -59,10 +59,12 @@ def _allowed(message: str, overrides: list[str] | tuple[str, ...]) -> str:
             continue
         path = o.split("=", 1)[0].lstrip("~").split(".")
         node: Any = base
-        for part in path[:-1]:
-            node = node.get(part) if isinstance(node, DictConfig) else None
-        if isinstance(node, DictConfig) and path[-1] not in node:
-            return f" ({'.'.join(path[:-1]) or 'config'} has: {', '.join(map(str, node.keys()))})"
+        for depth, part in enumerate(path):
+            if not isinstance(node, DictConfig):
+                break
+            if part not in node:  # the first key of the path that is not there
+                return f" ({'.'.join(path[:depth]) or 'config'} has: {', '.join(map(str, node.keys()))})"
+            node = node.get(part)
     return ""
 
 

@@ -81,14 +81,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     from benchmark.specs.paths import cache_dir
+    from benchmark.specs.costs import CostModel
     from benchmark.specs.runner import estimate, run_plan, summary_text
 
     results = Path(args.results) / spec.spec / args.profile
     cache = Path(args.cache) if args.cache else cache_dir()
     ctx = Context(str(results), str(cache), spec.spec, spec.version, args.profile, args.force)
-    cost = dict(compose([f"profile={args.profile}"]).cost)
+    profile_cfg = compose([f"profile={args.profile}"])
+    costs = CostModel.from_records(Path(args.results), args.profile, dict(profile_cfg.cost), profile_cfg.train.steps)
     cores = usable_cores() if launcher.name == "local" else None
-    plan_text = describe(plan, estimate(plan, ctx, cost, args.rerun_failed), args.max_parallel, cores)
+    plan_text = describe(plan, estimate(plan, ctx, costs, args.rerun_failed), args.max_parallel, cores)
     print(plan_text)
     if args.dry_run:
         return 0
@@ -122,17 +124,19 @@ def describe(plan, costs: dict, max_parallel: int, cores: int | None = None) -> 
         towns = ", ".join(f"{s['town']} routes {','.join(map(str, s['routes']))}" for s in first["settings"])
         weathers = sorted({u.payload["weather"] for u in ev})
         lines.append(f"  evaluation: {towns}; weathers {', '.join(weathers)}")
-    lines.append(f"  {'stage':>9} {'units':>6} {'cached':>7} {'to run':>7} {'est. cost':>10}")
+    lines.append(f"  {'stage':>9} {'units':>6} {'cached':>7} {'to run':>7} {'est. cost':>10}  priced by")
     total, wall, at_once = 0.0, 0.0, {}
     for stage, c in costs.items():
         units = plan.units[stage]
         at_once[stage] = jobs_at_once(units, max_parallel, cores) if cores and units else max_parallel
         total += c["seconds"]
         wall += c["seconds"] / at_once[stage]
-        lines.append(f"  {stage:>9} {c['units']:>6} {c['cached']:>7} {c['todo']:>7} {_duration(c['seconds']):>10}")
+        sources = ", ".join(f"{n} {src}" for src, n in c["sources"].items())
+        lines.append(f"  {stage:>9} {c['units']:>6} {c['cached']:>7} {c['todo']:>7} {_duration(c['seconds']):>10}  {sources}")
     jobs = ", ".join(f"{n} {stage}" for stage, n in at_once.items())
     lines.append(f"  estimated: {_duration(total)} of work, about {_duration(wall)} with {jobs} job(s) at once "
-                 f"(profile cost figures, benchmark/conf/profile)")
+                 f"(priced by the unit's own record, by records of its kind on this profile, or by the "
+                 f"profile's figure: benchmark/specs/costs.py)")
     return "\n".join(lines)
 
 

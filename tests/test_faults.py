@@ -408,11 +408,23 @@ def test_bad_drive_arguments_exit_2_naming_what_is_allowed(tmp_path, monkeypatch
     (["train.stepz=3"], "steps"),
     (["train.steps=many"], "train.steps: expected an integer, got 'many'"),
     (["seed=x"], "seed"),
+    (["trian.steps=5"], "config has: model, train"),
+    (["train.steps=-5"], "train.steps must be at least 1, got -5"),
+    (["train.steps=5"], "train.steps=5: training phase 1 of 1 would have 5 steps"),
+    (["model=lbc", "train.steps=10"], "training phase 1 of 2 would have 5 steps, whose warm-up"),
+    (["train.pct_start=1"], "train.pct_start"),
 ])
 def test_bad_train_arguments_exit_2_naming_the_key_and_what_is_allowed(tmp_path, data_root, capsys, argv, message):
-    """The train CLI should answer as the runner does: exit 2, naming the key and what it allows."""
+    """The train CLI should answer as the runner does: exit 2, naming the key and what it allows,
+    and leave no run folder behind."""
     args = ["profile=ci", *DATA, f"out={tmp_path / 'run'}", f"data_root={data_root}", *argv]
     assert exit_code(train_cli.main, args) == 2
     err = capsys.readouterr().err
-    assert err.startswith("error: ") and message in err
-    assert not (tmp_path / "run" / CHECKPOINT).exists()
+    assert err.startswith("error: ") and message in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "run").exists()
+
+
+def test_train_help_lists_groups_and_keys(capsys):
+    assert train_cli.main(["--help"]) == 0
+    out = capsys.readouterr().out
+    assert "model: cilrs, lav, lbc, mile, roach, transfuser" in out and "train keys: batch_size" in out

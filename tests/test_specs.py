@@ -14,7 +14,7 @@ from benchmark.run import main
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.specs.plan import Unit, expand
 from benchmark.specs.records import read_json, write_json
-from benchmark.specs.runner import step_share
+from benchmark.specs.costs import CostModel, training_steps
 from benchmark.specs.schema import load_spec
 from benchmark.specs.units import Context, execute
 
@@ -124,12 +124,39 @@ def test_dry_run_prints_the_plan(capsys):
     assert "train     12" in out and "evaluate     48" in out
 
 
-def test_the_training_estimate_counts_on_policy_rounds():
+def test_the_training_estimate_counts_on_policy_rounds(tmp_path):
     """Small's LBC and Roach train 1,000 student steps more in their round, MILE 4,000 in its four
-    (sizes/small): the dry run's cost scales with them, the other models cost the profile's figure."""
+    (sizes/small): with no records, each costs the profile's figure scaled by its steps."""
     plan = expand(load_spec(SPECS_DIR / "baselines.yaml"), "small", (0,))
-    shares = {u.name.split()[1]: step_share(u.payload["config"]) for u in plan.units["train"]}
-    assert shares == {"cilrs": 1.0, "lbc": 1.25, "transfuser": 1.0, "roach": 1.25, "lav": 1.0, "mile": 2.0}
+    costs = CostModel.from_records(tmp_path, "small", {"collect": 100, "train": 1000, "route": 20}, 4000)
+    priced = {u.name.split()[1]: costs.seconds(u) for u in plan.units["train"]}
+    assert priced == {"cilrs": (1000, "profile"), "lbc": (1250, "profile"), "transfuser": (1000, "profile"),
+                      "roach": (1250, "profile"), "lav": (1000, "profile"), "mile": (2000, "profile")}
+
+
+def test_costs_come_from_the_records_made(tmp_path):
+    """A unit's own record prices it; a training of the same model config is priced per step, an
+    evaluation per route of the same agent; a collection that found its data cached is no figure."""
+    plan = expand(load_spec(SPECS_DIR / "baselines.yaml"), "ci", (0, 1))
+    train = {u.name: u for u in plan.units["train"]}
+    seed0, seed1 = train["train mile seed 0"], train["train mile seed 1"]
+    ev = next(u for u in plan.units["evaluate"] if u.payload.get("train") == seed0.key)
+    collect = plan.units["collect"][0]
+    folder = tmp_path / "other_spec" / "ci"
+    records = [(seed0, 300.0), (ev, 40.0), (collect, 0.01)]
+    for unit, seconds in records:
+        write_json(folder / f"{unit.id}.json", {"hash": unit.key, "stage": unit.stage, "status": "done",
+                                                "payload": unit.payload, "wall_seconds": seconds})
+    costs = CostModel.from_records(tmp_path, "ci", {"collect": 7, "train": 100, "route": 3}, 150)
+    costs.know(plan.units["train"])
+    assert costs.seconds(seed0) == (300.0, "record")
+    assert costs.seconds(seed1) == (300.0, "similar")  # same model config, same steps
+    routes = sum(len(s["routes"]) for s in ev.payload["settings"])
+    other_ev = next(u for u in plan.units["evaluate"] if u.payload.get("train") == seed1.key)
+    assert costs.seconds(other_ev) == (40.0, "similar") and routes == 2
+    cilrs = train["train cilrs seed 0"]
+    assert costs.seconds(cilrs) == (100 * training_steps(cilrs.payload["config"]) / 150, "profile")
+    assert costs.seconds(collect) == (7, "profile")
 
 
 def test_records_are_written_whole(tmp_path):

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from benchmark.specs.costs import SOURCES, CostModel
 from benchmark.specs.launchers import LauncherConfig, launch
 from benchmark.specs.plan import STAGES, Plan, Unit, run_dir
 from benchmark.specs.records import read_json
@@ -49,28 +50,19 @@ def statuses(plan: Plan, ctx: Context, rerun_failed: bool = False) -> dict[str, 
     return out
 
 
-def step_share(config: dict) -> float:
-    """A training's steps, on-policy rounds included, over the profile's steps the cost figure is for."""
-    steps = config["train"]["steps"]
-    rounds = config["model"].get("on_policy") or {}
-    return (steps + rounds.get("rounds", 0) * rounds.get("steps", 0)) / steps
-
-
-def estimate(plan: Plan, ctx: Context, cost: dict, rerun_failed: bool = False) -> dict[str, dict]:
-    """Per stage: units, cached, to run and the estimated seconds of what is to run."""
+def estimate(plan: Plan, ctx: Context, costs: CostModel, rerun_failed: bool = False) -> dict[str, dict]:
+    """Per stage: units, cached, to run, the estimated seconds of what is to run, and how many of
+    those units each source priced (benchmark/specs/costs.py)."""
     out, state_of = {}, statuses(plan, ctx, rerun_failed)
+    costs.know(plan.units["train"])
     for stage in STAGES:
         units = plan.units[stage]
         states = [state_of[u.id] for u in units]
         todo = [u for u, state in zip(units, states) if state == "todo"]
-        routes = sum(len(s["routes"]) for u in todo for s in u.payload.get("settings", []))
-        if stage == "evaluate":
-            seconds = routes * cost["route"]
-        elif stage == "train":
-            seconds = sum(cost["train"] * step_share(u.payload["config"]) for u in todo)
-        else:
-            seconds = len(todo) * cost[stage]
-        out[stage] = {"units": len(units), "cached": states.count("cached"), "todo": len(todo), "seconds": seconds}
+        priced = [costs.seconds(u) for u in todo]
+        out[stage] = {"units": len(units), "cached": states.count("cached"), "todo": len(todo),
+                      "seconds": sum(s for s, _ in priced),
+                      "sources": {src: n for src in SOURCES if (n := sum(1 for _, s in priced if s == src))}}
     return out
 
 

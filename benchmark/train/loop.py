@@ -71,6 +71,13 @@ class TrainConfig:
     event_repeat: int = 1  # windows where the speed changes (speed_events) are drawn this often per epoch
 
     def __post_init__(self) -> None:
+        for name in ("steps", "batch_size", "sequence_length", "log_every", "checkpoint_every", "threads"):
+            if getattr(self, name) < 1:
+                raise ConfigError(f"train.{name} must be at least 1, got {getattr(self, name)}")
+        if not self.lr > 0:
+            raise ConfigError(f"train.lr must be positive, got {self.lr}")
+        if not 0 < self.pct_start < 1:
+            raise ConfigError(f"train.pct_start (the warm-up share of each phase) must be in (0, 1), got {self.pct_start}")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
         if self.event_repeat < 1:
@@ -182,6 +189,17 @@ def trim_log(path: Path, step: int) -> None:
     os.replace(tmp, path)
 
 
+def check_phases(ends: list[int], tcfg: TrainConfig) -> None:
+    """OneCycleLR divides by its warm-up's length, pct_start x steps - 1 steps: a phase whose
+    warm-up is exactly one step cannot be scheduled."""
+    begins = [0, *ends[:-1]]
+    for k, (begin, end) in enumerate(zip(begins, ends)):
+        if float(tcfg.pct_start * (end - begin)) - 1 == 0:
+            raise ConfigError(f"train.steps={tcfg.steps}: training phase {k + 1} of {len(ends)} would have "
+                              f"{end - begin} steps, whose warm-up (train.pct_start={tcfg.pct_start}) is exactly "
+                              f"one step, which OneCycleLR cannot schedule; change train.steps or train.pct_start")
+
+
 def phase_of(step: int, ends: list[int]) -> int:
     """The training phase that `step` falls in (the last once training is done)."""
     return next((i for i, end in enumerate(ends) if step < end), len(ends) - 1)
@@ -212,17 +230,17 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     kernels.use(profile.kernels)  # before the first tensor operation
     torch.set_num_threads(tcfg.threads)
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    T = sequence_length(cfg)
+    seed_everything(int(cfg.seed))
+    model = build_model(cfg.model, profile.sensors).to(device)
+    ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
+    check_phases(ends, tcfg)  # before anything is written
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
     root = collect(profile.data, data_root, quiet=quiet)
     train_shards, val_shards = split_shards(root)
-    T = sequence_length(cfg)
-
-    seed_everything(int(cfg.seed))
-    model = build_model(cfg.model, profile.sensors).to(device)
     window, fields = data_needs(model, T)
     optimizer = optimizer_for(model, tcfg)
-    ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
     on_policy = getattr(model, "on_policy", OnPolicyConfig())
     first_round = len(ends) - on_policy.rounds  # the phase of on-policy round 1
     if on_policy.rounds and make_driver is None:

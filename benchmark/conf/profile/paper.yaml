@@ -7,4 +7,4 @@ defaults:
   - override /eval: paper
 profile: paper
 kernels: native  # the fastest kernels this CPU has (benchmark/kernels.py)
-cost: {collect: 3600, train: 86400, route: 120}  # seconds per unit (per route driven), for --dry-run: rough, GPU
+cost: {collect: 3600, train: 86400, route: 120}  # seconds per unit (per route driven), rough, GPU: --dry-run prices a unit by them only where no record of its kind exists (benchmark/specs/costs.py)

@@ -1,0 +1,106 @@
+"""What a unit costs, from the wall times of the records already made: the same unit's own record
+first (a unit run again with --force), else the median over records of the same kind on the same
+profile (a training per step of the same model config, then of the same model; an evaluation per
+route of the same agent; a collection per frame), else the profile's cost figure
+(benchmark/conf/profile). The records are every spec's under the results folder, so a spec never
+run before is priced by what its models cost in the others."""
+
+from __future__ import annotations
+
+import json
+import statistics
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from benchmark.specs.plan import Unit
+from benchmark.specs.records import read_json
+
+SOURCES = ("record", "similar", "profile")  # the unit's own record, records of its kind, the profile figure
+FOUND_S = 1e-3  # seconds per frame under which a collection found its data in the cache (a frame takes ms)
+
+
+def _model_key(config: dict) -> str:
+    return json.dumps(config["model"], sort_keys=True)
+
+
+def training_steps(config: dict) -> int:
+    """A training's steps, its on-policy rounds' included."""
+    rounds = config["model"].get("on_policy") or {}
+    return config["train"]["steps"] + rounds.get("rounds", 0) * rounds.get("steps", 0)
+
+
+def _routes(payload: dict) -> int:
+    return sum(len(s["routes"]) for s in payload.get("settings", []))
+
+
+def _frames(payload: dict) -> int:
+    data = payload["config"]["data"]
+    return data["episodes"] * data["frames"]
+
+
+@dataclass
+class CostModel:
+    """Seconds per unit of work, by what was measured on this profile."""
+    profile_cost: dict  # the profile's figures: collect, train (per training), route
+    profile_steps: int  # the steps the profile's train figure is for
+    own: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # unit key -> wall seconds
+    per_step: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model config
+    per_step_name: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model name
+    per_route: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # agent
+    per_frame: list[float] = field(default_factory=list)
+    agents: dict[str, str] = field(default_factory=dict)  # train key -> model name
+
+    @classmethod
+    def from_records(cls, results: Path, profile: str, profile_cost: dict, profile_steps: int) -> CostModel:
+        """`results`: the folder of results/<spec>/<profile>/ record folders."""
+        model = cls(dict(profile_cost), profile_steps)
+        records = [r for path in sorted(Path(results).glob(f"*/{profile}/*.json"))
+                   if (r := read_json(path)) and r.get("status") == "done" and r.get("wall_seconds")]
+        for r in records:
+            if r["stage"] == "train":
+                model.agents[r["hash"]] = r["payload"]["config"]["model"]["name"]
+        for r in records:
+            seconds, payload = float(r["wall_seconds"]), r["payload"]
+            if r["stage"] == "collect" and seconds / _frames(payload) <= FOUND_S:
+                continue
+            model.own[r["hash"]].append(seconds)
+            if r["stage"] == "train":
+                config = payload["config"]
+                model.per_step[_model_key(config)].append(seconds / training_steps(config))
+                model.per_step_name[config["model"]["name"]].append(seconds / training_steps(config))
+            elif r["stage"] == "evaluate" and _routes(payload):
+                model.per_route[model.agent(payload)].append(seconds / _routes(payload))
+            elif r["stage"] == "collect":
+                model.per_frame.append(seconds / _frames(payload))
+        return model
+
+    def know(self, trainings: list[Unit]) -> None:
+        """Name the models of trainings not run yet, so that their evaluations are priced too."""
+        for unit in trainings:
+            self.agents.setdefault(unit.key, unit.payload["config"]["model"]["name"])
+
+    def agent(self, payload: dict) -> str:
+        """An evaluation's agent: its trained model's name, or its privileged row's."""
+        return self.agents.get(payload["train"], "?") if "train" in payload else payload.get("agent", "?")
+
+    def seconds(self, unit: Unit) -> tuple[float, str]:
+        """(estimated wall seconds, source: one of SOURCES)."""
+        if self.own.get(unit.key):
+            return statistics.median(self.own[unit.key]), "record"
+        p = unit.payload
+        if unit.stage == "train":
+            config = p["config"]
+            steps = training_steps(config)
+            for table, key in ((self.per_step, _model_key(config)), (self.per_step_name, config["model"]["name"])):
+                if table.get(key):
+                    return statistics.median(table[key]) * steps, "similar"
+            return self.profile_cost["train"] * steps / self.profile_steps, "profile"
+        if unit.stage == "evaluate":
+            routes = _routes(p)
+            if self.per_route.get(self.agent(p)):
+                return statistics.median(self.per_route[self.agent(p)]) * routes, "similar"
+            return self.profile_cost["route"] * routes, "profile"
+        if self.per_frame:
+            return statistics.median(self.per_frame) * _frames(p), "similar"
+        return self.profile_cost[unit.stage], "profile"
