@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # `nox -s slurm [-- --spec FILE --seeds LIST --keep]`: the runner's SLURM launcher on a real cluster.
 #   0. a cluster: the one `sinfo` answers for (a user's own: nothing is started or stopped), or,
-#      as root with apt-get, a one-node cluster of Debian's slurm-wlm and munge (REFERENCE section 7),
+#      as root with apt-get, a one-node cluster of Debian's slurm-wlm and munge packages,
 #      stopped on exit, with the packages this script installed purged (their munge key and users
 #      go with them): the machine is left as it was. Then tests/test_slurm.py, whose cluster test
 #      needs one;

@@ -13,8 +13,9 @@ python -m benchmark.bench train --profile small [--steps 20] [--precision fp32,b
 python -m benchmark.bench train --breakdown --profile small [--model mile|cilrs|...] [--steps 6]
     per iteration: forward and backward ms and GFLOP of each part of the model, the losses and
     glue, the optimiser step and data loading; the FLOP rate achieved against a large matmul's.
-python -m benchmark.bench deploy --checkpoint RUN_DIR [--steps 100] [--sequence-length 12]
-    MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run.
+python -m benchmark.bench deploy [--checkpoint RUN_DIR | --profile small] [--steps 100] [--batch N]
+    MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run; then
+    closed-loop agent steps/s driving N routes one at a time and N at once.
 python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
     one PPO iteration of the run's Roach coach on the run's profile (Roach's settings, a rollout
     of --steps transitions): rollout transitions/s, the update's seconds, the mean return.
@@ -191,7 +192,7 @@ def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_na
     tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(0)
-    base = build_model(cfg.model, profile.sensors)
+    base = kernels.training_layout(kernels_name or profile.kernels, build_model(cfg.model, profile.sensors))
     B, T = tcfg.batch_size, tcfg.sequence_length
     batch = synthetic_batch(profile.sensors, B, T)
     h, w = profile.sensors.camera.shape
@@ -251,7 +252,7 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
     tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(0)
-    model = build_model(cfg.model, profile.sensors)
+    model = kernels.training_layout(kernels_name or profile.kernels, build_model(cfg.model, profile.sensors))
     optimizer = optimizer_for(model, tcfg)
     precision = resolve_precision(tcfg.precision, torch.device("cpu"))
     T = tcfg.sequence_length if cfg.model.get("recurrent", True) else 1
@@ -279,14 +280,33 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
             print(line)
 
 
-def bench_deploy(checkpoint: str, steps: int, sequence_length: int) -> None:
-    """The expert drives; each mode's agent sees the same observations and its time is measured."""
+def bench_deploy(checkpoint: str | None, profile_name: str, steps: int, sequence_length: int, batch: int | None,
+                 route_length: float) -> None:
+    """Each mode's inference frequency on the same drive (the expert driving, every agent seeing
+    its observations); then whole closed-loop agent steps/s (world, sensors and model) of MILE in
+    recurrent mode driving the same routes one at a time and `batch` at once. Without a checkpoint,
+    the profile's MILE with its initial weights (a forward pass costs the same)."""
+    from dataclasses import replace
+
     import torch
 
+    from benchmark.config import compose
     from benchmark.evaluate.agents import MODES, MileAgent, load_checkpoint
+    from benchmark.evaluate.closed_loop import drive_routes
+    from benchmark.models.registry import build_model
+    from benchmark.profiles import profile_from
 
-    torch.set_num_threads(2)
-    model, profile, _ = load_checkpoint(checkpoint)
+    if checkpoint:
+        model, profile, cfg = load_checkpoint(checkpoint)
+    else:
+        cfg = compose([f"profile={profile_name}", "model=mile"])
+        profile = profile_from(cfg)
+        from benchmark import kernels
+
+        kernels.use(profile.kernels)
+        torch.manual_seed(0)
+        model = build_model(cfg.model, profile.sensors).eval()
+    torch.set_num_threads(1)  # as an evaluation unit drives (benchmark/specs/units.py)
     env = gym.make(ENV_ID, town="Town05", weather="CloudyNoon", route=0, seed=0, sensors=profile.sensors,
                    world=profile.world)
     obs, _ = env.reset(seed=0)
@@ -297,10 +317,33 @@ def bench_deploy(checkpoint: str, steps: int, sequence_length: int) -> None:
             agent(obs, env.unwrapped)
         obs, *_ = env.step(expert(env.unwrapped.world))
     hz = {mode: agent.summary()["inference_hz"] for mode, agent in agents.items()}
-    print(f"deployment benchmark, {checkpoint}, T = {sequence_length}, {steps} ticks, 2 threads")
+    source = checkpoint or f"MILE {profile.name}, initial weights"
+    print(f"deployment benchmark, {source}, T = {sequence_length}, {steps} ticks, one thread")
     for mode, value in hz.items():
         print(f"  {mode:>16}: {value:7.1f} Hz")
     print(f"  recurrent / reset: {hz['recurrent'] / hz['reset']:.1f}x (paper: 43.0 / 6.2 = 6.9x)")
+
+    batch = batch or max(profile.eval_batch, 2)
+    short = replace(profile, max_route_length=route_length)
+    T = int(cfg.train.sequence_length)
+    rates = {}
+    for slots in (1, batch):
+        start = time.perf_counter()
+        out = drive_routes(lambda n: MileAgent(model, profile.sensors, "recurrent", T, slots=n), "Town05", "CloudyNoon",
+                           list(range(batch)), 0, short, batch=slots)
+        rates[slots] = sum(r["steps"] for r in out["routes"]) / (time.perf_counter() - start)
+    print(f"closed loop, MILE recurrent, Town05 routes 0-{batch - 1} cut to {route_length:g} m, one thread, "
+          f"{kernels_of(profile)} kernels")
+    for slots, rate in rates.items():
+        print(f"  {slots:>2} route(s) at once: {rate:7.1f} agent steps/s")
+    print(f"  batched / one at a time: {rates[batch] / rates[1]:.1f}x")
+
+
+def kernels_of(profile) -> str:
+    from benchmark import kernels
+
+    info = kernels.describe()
+    return f"{profile.kernels} (ATen {info['aten']}, oneDNN {'on' if info['onednn'] else 'off'}), {info['cpu']},"
 
 
 def bench_ppo(checkpoint: str, steps: int) -> None:
@@ -345,6 +388,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--breakdown", action="store_true",
                     help="train: time and FLOPs of each part of an iteration, and the share of a matmul's rate")
     ap.add_argument("--model", default="mile", help="train --breakdown: the model (mile or a baseline)")
+    ap.add_argument("--batch", type=int, default=None, help="deploy: routes at once (default: the profile's eval.batch)")
+    ap.add_argument("--route-length", type=float, default=100.0, help="deploy: routes cut to this length (m)")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
     if args.what == "render":
@@ -354,7 +399,8 @@ def main(argv: list[str] | None = None) -> int:
         bench_collect(args.profile, args.episodes, args.frames or 100)
         return 0
     if args.what == "deploy":
-        bench_deploy(args.checkpoint, args.steps or 100, args.sequence_length)
+        bench_deploy(args.checkpoint, args.profile, args.steps or 100, args.sequence_length, args.batch,
+                     args.route_length)
         return 0
     if args.what == "ppo":
         bench_ppo(args.checkpoint, args.steps or 2048)

@@ -14,8 +14,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+from pathlib import Path
 
+from benchmark.cli import add_profile, add_town, add_weather
 from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
 from benchmark.evaluate.closed_loop import drive_routes
@@ -24,7 +27,7 @@ from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile
 from benchmark.sim.env import road_map_of
 from benchmark.sim.expert import AGENTS as PRIVILEGED
-from benchmark.sim.town import TownError, available_towns, unknown
+from benchmark.sim.town import TownError, unknown
 from benchmark.sim.weather import get_weather
 
 COLUMNS = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward", "km")
@@ -45,21 +48,24 @@ def parse_routes(text: str, count: int) -> list[int]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.drive", description=__doc__.splitlines()[0])
-    ap.add_argument("--agent", default="expert")
-    ap.add_argument("--town", default="Town05")
-    ap.add_argument("--weather", default="CloudyNoon")
-    ap.add_argument("--routes", default="all")
-    ap.add_argument("--profile", default="small")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", default=None, help="write the results here")
+    learned = ["mile", *BASELINES]
+    agents = list(PRIVILEGED) + learned
+    ap.add_argument("--agent", default="expert", help=f"one of {', '.join(agents)} (default expert; a learned "
+                    "agent needs --checkpoint)")
+    add_town(ap)
+    add_weather(ap, "CloudyNoon")
+    ap.add_argument("--routes", default="all", help="'all' or comma-separated route indices of the town, e.g. 0,3,7")
+    add_profile(ap, why="a checkpoint's own profile wins")
+    ap.add_argument("--seed", type=int, default=0, help="traffic seed (default 0)")
+    ap.add_argument("--json", default=None, help="write the results here (its folder must exist)")
     ap.add_argument("--checkpoint", default=None, help="run folder of a trained model (--agent mile)")
     ap.add_argument("--mode", default="recurrent", help="deployment mode: " + ", ".join(MODES))
     ap.add_argument("--imagination-ratio", type=float, default=0.0)
     ap.add_argument("--noise", type=float, default=0.5, help="state noise of recurrent_noise")
     ap.add_argument("--bev-iou", action="store_true", help="also decode the BEV each tick and report its IoU")
+    ap.add_argument("--batch", type=int, default=None,
+                    help="routes driven at once, one forward pass per tick for all (default: the profile's eval.batch)")
     args = ap.parse_args(argv)
-    learned = ["mile", *BASELINES]
-    agents = list(PRIVILEGED) + learned
     try:
         if args.agent not in agents:
             raise TownError(unknown("agent", args.agent, agents))
@@ -67,10 +73,12 @@ def main(argv: list[str] | None = None) -> int:
             raise TownError(f"--agent {args.agent} needs --checkpoint RUN_DIR (without one: {', '.join(PRIVILEGED)})")
         if args.mode not in MODES:
             raise TownError(unknown("deployment mode", args.mode, list(MODES)))
+        if args.batch is not None and args.batch < 1:
+            raise TownError(f"--batch {args.batch}: routes driven at once, at least 1")
         if not 0.0 <= args.imagination_ratio < 1.0:
             raise TownError(f"--imagination-ratio {args.imagination_ratio}: expected a share in [0, 1)")
-        if args.town not in available_towns():
-            raise TownError(unknown("town", args.town, available_towns()))
+        if args.json:
+            check_output(args.json)
         get_weather(args.weather)
         profile = get_profile(args.profile)
         routes = parse_routes(args.routes, len(road_map_of(args.town).town.routes))
@@ -89,16 +97,16 @@ def main(argv: list[str] | None = None) -> int:
               flush=True)
 
     if args.agent in BASELINES:
-        def make_agent():
-            return BaselineAgent(model, profile.sensors, profile.world.policy_hz)
+        def make_agent(slots: int):
+            return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
     elif args.agent == "mile":
-        def make_agent():
+        def make_agent(slots: int):
             return MileAgent(model, profile.sensors, args.mode, int(cfg.train.sequence_length), args.noise,
-                             args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou)
+                             args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou, slots)
     else:
-        def make_agent():
-            return Privileged(args.agent)
-    out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show)
+        def make_agent(slots: int):
+            return Privileged(args.agent, slots)
+    out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch)
     agg = out["aggregate"]
     print(f"{'mean':>6} " + " ".join(f"{agg[c]:>18.3f}" for c in COLUMNS))
     if "inference_hz" in agg:
@@ -115,9 +123,26 @@ def main(argv: list[str] | None = None) -> int:
                        "profile": profile.name, "seed": args.seed, "checkpoint": args.checkpoint, "mode": args.mode,
                        "imagination_ratio": args.imagination_ratio}
     if args.json:
-        with open(args.json, "w") as f:
-            json.dump(out, f, indent=1, default=float)
+        write_atomic(Path(args.json), json.dumps(out, indent=1, default=float))
     return 0
+
+
+def check_output(path: str) -> None:
+    """Fail before driving when the results could not be written."""
+    target = Path(path)
+    if target.is_dir():
+        raise TownError(f"--json {path}: is a folder; give a file name")
+    if not target.parent.is_dir():
+        raise TownError(f"--json {path}: the folder {target.parent} does not exist")
+    if not os.access(target.parent, os.W_OK):
+        raise TownError(f"--json {path}: the folder {target.parent} is not writable")
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """A reader, or a crash halfway, never sees half a file."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
 
 
 if __name__ == "__main__":

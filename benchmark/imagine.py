@@ -19,10 +19,12 @@ import torch
 from PIL import Image, ImageDraw
 
 from benchmark import ENV_ID
+from benchmark.cli import add_town, add_weather
 from benchmark.evaluate.agents import load_checkpoint
 from benchmark.sensors.bev import colourise
+from benchmark.sim.env import road_map_of
 from benchmark.sim.expert import Expert
-from benchmark.sim.town import TownError, available_towns, unknown
+from benchmark.sim.town import TownError
 
 HORIZON = 8.0  # seconds
 
@@ -46,15 +48,17 @@ def imagine(model, h: torch.Tensor, s: torch.Tensor, action: torch.Tensor, route
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.imagine", description=__doc__.splitlines()[0])
     ap.add_argument("--checkpoint", required=True)
-    ap.add_argument("--town", default="Town05")
-    ap.add_argument("--weather", default="CloudyNoon")
+    add_town(ap)
+    add_weather(ap, "CloudyNoon")
     ap.add_argument("--route", type=int, default=0)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--warmup", type=int, default=20, help="frames observed before imagining")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
-    if args.town not in available_towns():
-        print(f"error: {TownError(unknown('town', args.town, available_towns()))}", file=sys.stderr)
+    try:
+        road_map_of(args.town)  # a name or a town file, checked whole
+    except TownError as err:
+        print(f"error: {err}", file=sys.stderr)
         return 2
     model, profile, _ = load_checkpoint(args.checkpoint)
     if model.rssm is None:

@@ -28,6 +28,15 @@ PORTABLE_ENV = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
 _MKL_CBWR_BRANCH, _MKL_CBWR_AUTO = 1, 1  # mkl_service.h
 
 
+def training_layout(kernels: str, model):
+    """The model in the memory layout its training is fastest in: channels last under native
+    kernels (oneDNN's convolutions; 7-16 % more iterations/s for MILE small, docs/speed.md), as
+    built under portable ones (ATen's im2col convolutions, whose floats the ci records hold)."""
+    import torch
+
+    return model.to(memory_format=torch.channels_last) if kernels == "native" else model
+
+
 class KernelError(RuntimeError):
     """Portable kernels asked for after torch had already picked native ones in this process."""
 

@@ -28,6 +28,7 @@ class Profile:
     data: DataConfig
     max_route_length: float | None  # evaluation routes are cut to this length (m)
     kernels: str = "native"  # native | portable: the CPU kernels torch computes with (benchmark.kernels)
+    eval_batch: int = 1  # routes driven at once in closed loop, one forward pass per tick for all
 
 
 def profile_from(cfg: DictConfig) -> Profile:
@@ -38,7 +39,10 @@ def profile_from(cfg: DictConfig) -> Profile:
     kernels = typed(str, cfg.get("kernels", "native"), "kernels")
     if kernels not in KERNELS:
         raise ConfigError(f"kernels: must be one of {', '.join(KERNELS)}, got {kernels!r}")
-    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length, kernels)
+    batch = typed(int, cfg.eval.get("batch", 1), "eval.batch")
+    if batch < 1:
+        raise ConfigError(f"eval.batch: routes driven at once, at least 1, got {batch}")
+    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length, kernels, batch)
 
 
 @lru_cache(maxsize=None)

@@ -1,8 +1,9 @@
 """Pictures of what the sensors see.
 
 python -m benchmark.render --town Town05 --weather WetSunset --seed 3 --out DIR [--route 0] [--steps 40]
-writes camera.png, bev.png (paper Fig. 2 colours, the ego in black), route.png, lidar.png and
-weathers.png (one scene under all eight weathers), after the expert has driven `steps` steps.
+writes town.png (the whole town from above, each route in its colour), camera.png, bev.png (paper
+Fig. 2 colours, the ego in black), route.png, lidar.png and weathers.png (one scene under all eight
+weathers), after the expert has driven `steps` steps. --town takes a name or a town file.
 """
 
 from __future__ import annotations
@@ -14,15 +15,17 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
+from benchmark.cli import add_profile, add_town, add_weather
 from benchmark.profiles import get_profile
 from benchmark.sensors.bev import BevConfig, BevRenderer, colourise
 from benchmark.sensors.camera import CameraConfig, CameraRenderer
 from benchmark.sensors.frames import to_pixels
 from benchmark.sensors.lidar import Lidar, LidarConfig
 from benchmark.sensors.route_map import RouteMapConfig, route_map
-from benchmark.sim.env import UrbanDrivingEnv
+from benchmark.sim.env import UrbanDrivingEnv, road_map_of
 from benchmark.sim.expert import Expert
-from benchmark.sim.town import TownError, available_towns, unknown
+from benchmark.sim.routes import plan_route
+from benchmark.sim.town import TownError
 from benchmark.sim.weather import WEATHERS, get_weather
 
 
@@ -30,6 +33,37 @@ def ego_box(cfg: BevConfig, image: Image.Image, scale: int, length: float = 5.0,
     corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [length / 2, width / 2]
     px = to_pixels(corners, cfg.size, cfg.resolution, cfg.behind) * scale
     ImageDraw.Draw(image).polygon([tuple(p) for p in px], fill=(0, 0, 0))
+
+
+ROUTE_COLOURS = [(220, 60, 60), (40, 120, 220), (230, 160, 20), (40, 170, 90), (160, 70, 200),
+                 (0, 170, 190), (200, 90, 140), (120, 120, 30), (90, 90, 90), (240, 110, 60)]
+
+
+def town_picture(road_map, size: int = 900, margin: float = 20.0) -> Image.Image:
+    """The whole town from above: every lane (grey), sidewalks (light), junction names, each route's
+    centreline in its own colour with its name at its start."""
+    points = np.concatenate([lane.points for lane in road_map.lanes.values()])
+    low, high = points.min(axis=0) - margin, points.max(axis=0) + margin
+    scale = size / float((high - low).max())
+
+    def px(xy: np.ndarray) -> list[tuple[float, float]]:
+        xy = np.atleast_2d(xy)
+        return [((x - low[0]) * scale, (high[1] - y) * scale) for x, y in xy]  # north up
+
+    image = Image.new("RGB", (int((high - low)[0] * scale), int((high - low)[1] * scale)), (250, 250, 247))
+    draw = ImageDraw.Draw(image)
+    for walk in road_map.walkways:
+        draw.line(px(walk.points), fill=(215, 215, 205), width=max(1, int(2.0 * scale)))
+    for lane in road_map.lanes.values():
+        draw.line(px(lane.points), fill=(150, 150, 150), width=max(1, int(lane.width * scale)))
+    for k, route in enumerate(road_map.town.routes):
+        plan = plan_route(road_map, route)
+        colour = ROUTE_COLOURS[k % len(ROUTE_COLOURS)]
+        draw.line(px(plan.reference.points), fill=colour, width=max(2, int(0.8 * scale)))
+        draw.text(px(plan.reference.points[0])[0], f"{k}: {route.name}", fill=colour)
+    for name, junction in road_map.town.junctions.items():
+        draw.text(px(np.array(junction.pos))[0], name, fill=(0, 0, 0))
+    return image
 
 
 def lidar_picture(points: np.ndarray, cfg: LidarConfig, scale: int = 8) -> Image.Image:
@@ -46,17 +80,16 @@ def lidar_picture(points: np.ndarray, cfg: LidarConfig, scale: int = 8) -> Image
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.render", description=__doc__.splitlines()[0])
-    ap.add_argument("--town", default="Town05")
-    ap.add_argument("--weather", default="ClearNoon")
+    add_town(ap)
+    add_weather(ap, "ClearNoon")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--route", type=int, default=0)
     ap.add_argument("--steps", type=int, default=40, help="expert steps before the picture")
-    ap.add_argument("--profile", default="paper", help="sensor sizes to draw at (default: the paper's)")
+    add_profile(ap, "paper", "the sensor sizes to draw at")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     try:
-        if args.town not in available_towns():
-            raise TownError(unknown("town", args.town, available_towns()))
+        road_map_of(args.town)  # a name or a town file, checked whole
         get_weather(args.weather)
         profile = get_profile(args.profile)
     except TownError as err:
@@ -64,6 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    town_picture(road_map_of(args.town)).save(out / "town.png")
     env = UrbanDrivingEnv(town=args.town, weather=args.weather, route=args.route, seed=args.seed,
                           world=profile.world)
     env.reset(seed=args.seed)
@@ -101,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     for k, tile in enumerate(tiles):
         sheet.paste(tile, ((k % 2) * w, (k // 2) * h))
     sheet.save(out / "weathers.png")
-    print(f"wrote camera.png, bev.png, route.png, lidar.png, weathers.png to {out}")
+    print(f"wrote town.png, camera.png, bev.png, route.png, lidar.png, weathers.png to {out}")
     return 0
 
 

@@ -22,6 +22,7 @@ import sys
 import time
 from pathlib import Path
 
+from benchmark.cli import add_profile
 from benchmark.cores import usable_cores
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
@@ -38,10 +39,12 @@ def _seeds(text: str) -> tuple[int, ...]:
 
 
 def parser() -> argparse.ArgumentParser:
+    from benchmark.specs.launchers import LAUNCHERS
+
     ap = argparse.ArgumentParser(prog="python -m benchmark.run", description=__doc__.splitlines()[0])
     ap.add_argument("spec", help="a spec file, e.g. ablations/latent_dim.yaml")
-    ap.add_argument("--profile", default="small")
-    ap.add_argument("--launcher", default="local")
+    add_profile(ap)
+    ap.add_argument("--launcher", default="local", help=f"one of {', '.join(LAUNCHERS)} (benchmark/conf/launcher; default local)")
     ap.add_argument("--seeds", type=_seeds, default=None, help="override the spec's seeds, e.g. 0,1,2")
     ap.add_argument("--results", default="results", help="records folder (default results/)")
     ap.add_argument("--tables", default="paper_tables", help="rendered tables and plots (default paper_tables/)")
@@ -174,7 +177,7 @@ def _duration(seconds: float) -> str:
 
 def render(plan, results: Path, out: Path, partial: bool) -> int:
     """Aggregate and render; refuses (1) when evaluations are missing, unless `partial`."""
-    from benchmark.report.frame import frame_from_records
+    from benchmark.report.frame import frame_from_records, routes_from_records
     from benchmark.report.render import render_spec
     from benchmark.specs.paths import REFERENCE_DIR
 
@@ -186,7 +189,7 @@ def render(plan, results: Path, out: Path, partial: bool) -> int:
     if frame.empty:
         print("nothing to render", file=sys.stderr)
         return 1
-    paths = render_spec(plan.spec, frame, out, REFERENCE_DIR)
+    paths = render_spec(plan.spec, frame, out, REFERENCE_DIR, routes_from_records(plan, results), plan.profile)
     print(f"wrote {len(paths)} files to {out}/: " + ", ".join(p.name for p in paths if p.suffix in (".tex", ".png")))
     return 0
 

@@ -17,7 +17,7 @@ from benchmark.config import compose
 from benchmark.data.collect import PulseNoise, collect
 from benchmark.evaluate.agents import load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
-from benchmark.evaluate.closed_loop import drive_route
+from benchmark.evaluate.closed_loop import drive_route, drive_routes
 from benchmark.evaluate.on_policy import student_driver
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.models.baselines import targets
@@ -197,9 +197,17 @@ def test_each_baseline_builds_trains_and_drives_a_route(name, data_root, tmp_pat
     assert any(k.startswith("val_") for k in result)
     model, profile, cfg = load_checkpoint(tmp_path)
     assert cfg.model.name == name
-    agent = BaselineAgent(model, profile.sensors, profile.world.policy_hz)
-    route = drive_route(lambda: agent, "Town05", "CloudyNoon", 0, 0, profile)
+    def make_agent(slots):
+        return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
+
+    both = drive_routes(make_agent, "Town05", "CloudyNoon", [0, 1], 0, profile, batch=2)["routes"]
+    route = drive_route(make_agent, "Town05", "CloudyNoon", 0, 0, profile, batch=2)
     assert route["steps"] > 0 and 0 <= route["driving_score"] <= 100 and route["inference_hz"] > 0
+    assert untimed(route) == untimed(both[0])  # a route's record does not depend on the routes beside it
+
+
+def untimed(route: dict) -> dict:
+    return {k: v for k, v in route.items() if k not in ("wall_seconds", "inference_hz")}
 
 
 @pytest.mark.parametrize("name", ["lbc", "roach", "mile"])

@@ -21,7 +21,7 @@ def _mile():
 
 def test_flops_by_part_add_up_to_the_whole_and_go_where_the_convolutions_are():
     model, batch, _ = _mile()
-    parts = parts_of(model)
+    parts = parts_of(model, batch)
     assert {"encoder.image", "encoder.splat", "encoder.bev", "rssm", "bev_decoder", "policy"} <= set(parts)
     flops = _flops(model, batch, "fp32", parts)
     with FlopCounterMode(display=False) as counter:

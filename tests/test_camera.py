@@ -10,7 +10,7 @@ import pytest
 from benchmark.sensors.camera import (HEAD_SIZE, LABEL_PEDESTRIAN, LABEL_TRAFFIC_LIGHT, LAMP_SPACING, PEDESTRIAN_SIZE,
                                       POLE_HEIGHT, CameraConfig, CameraRenderer, car_boxes, extrinsics, intrinsics,
                                       pixel_rays, project, traffic_light_poses)
-from benchmark.sensors.ground import Ground, ground_raster
+from benchmark.sensors.ground import Ground, ground_of
 from benchmark.sim.env import UrbanDrivingEnv, road_map_of
 from benchmark.sim.weather import TEST_WEATHERS, TRAIN_WEATHERS, WEATHERS
 
@@ -133,7 +133,7 @@ def test_occlusion_by_depth(town05):
 
 
 def test_ground_raster_classes(town05):
-    g = ground_raster("Town05")
+    g = ground_of(road_map_of("Town05"))
     assert g.resolution == pytest.approx(0.1)
     # The ego's starting lane is road; far from every street is grass; junction centres are road.
     lane = next(iter(town05.lanes.values()))

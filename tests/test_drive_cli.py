@@ -21,6 +21,20 @@ def test_bad_names_exit_2_listing_valid(args, valid, capsys):
     assert err.count("\n") == 0 and valid in err
 
 
+def test_an_output_that_cannot_be_written_is_an_error_before_driving(tmp_path, capsys):
+    assert drive.main(["--profile", "ci", "--routes", "0", "--json", str(tmp_path / "no" / "x.json")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert drive.main(["--profile", "ci", "--routes", "0", "--json", str(tmp_path)]) == 2
+    assert "is a folder" in capsys.readouterr().err
+
+
+def test_help_lists_what_is_allowed(capsys):
+    with pytest.raises(SystemExit):
+        drive.main(["--help"])
+    out = capsys.readouterr().out
+    assert "lane_keeper" in out and "Town05" in out and "MidRainSunset" in out and "comma-separated" in out
+
+
 def test_weathers_split_as_in_the_paper():
     assert set(TRAIN_WEATHERS) == {"ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset"}
     assert set(TEST_WEATHERS) == {"SoftRainSunset", "WetSunset", "CloudyNoon", "MidRainSunset"}

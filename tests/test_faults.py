@@ -341,6 +341,19 @@ def test_bad_runner_arguments_exit_2_naming_what_is_allowed(tmp_path, capsys, ar
     assert message in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("make, message", [
+    (lambda p: p.mkdir(), "a folder, not a spec file"),
+    (lambda p: p.write_bytes(b"\x89PNG\x00\xff\xfe"), "not a YAML text file"),
+    (lambda p: p.write_text("spec: t\nvariants: [\n"), "line 3, column 1: not valid YAML"),
+])
+def test_a_spec_that_is_no_yaml_text_exits_2_naming_it(tmp_path, capsys, make, message):
+    path = tmp_path / "spec.yaml"
+    make(path)
+    assert run.main([str(path), "--profile", "ci", "--dry-run"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(path) in err and message in err
+
+
 def test_a_missing_spec_file_exits_2_naming_it(tmp_path, capsys):
     assert run.main([str(tmp_path / "nope.yaml"), "--profile", "ci", "--dry-run"]) == 2
     assert f"{tmp_path / 'nope.yaml'}: no such spec file" in capsys.readouterr().err

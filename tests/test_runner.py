@@ -65,6 +65,10 @@ def test_a_spec_runs_to_its_table(first_run):
     tex = (root / "tables" / "tiny" / "ci" / "table2.tex").read_text()
     assert "\\toprule" in tex and "MILE" in tex and "Expert" in tex and "$\\pm$" in tex
     assert (root / "tables" / "tiny" / "ci" / "table2_paper_vs_ours.md").exists()
+    md = (root / "tables" / "tiny" / "ci" / "table2.md").read_text()  # the per-route statistics under it
+    assert "Driving Score per route, n = 2 seeds x" in md and "profile ci" in md and "Noise floor (MILE" in md
+    assert "| Difference to MILE | P(improvement) |" in md and "IQM" in md
+    assert (root / "tables" / "tiny" / "ci" / "table2_stats.csv").exists()
 
 
 def test_a_rerun_is_all_cached(first_run, capsys):

@@ -1,6 +1,11 @@
 import copy
+import re
 
 import pytest
+import yaml
+
+from benchmark import drive
+from benchmark.sim.env import road_map_of
 
 from benchmark.sim.road_map import build_road_map
 from benchmark.sim.routes import plan_route
@@ -29,12 +34,48 @@ def test_parse_and_build():
     (lambda d: d["junctions"]["W"].update(type="link"), "a link junction needs 2-2 roads"),
     (lambda d: d["junctions"]["J"].update(pos=[1]), "junctions.J.pos: expected a pair of numbers"),
     (lambda d: d.pop("routes"), "missing key 'routes'"),
+    (lambda d: d["roads"][0].pop("end"), "roads[0]: missing key(s) end$"),  # only what has no default
+    (lambda d: d["junctions"]["J"].pop("pos"), "junctions.J: missing key(s) pos$"),
+    (lambda d: d["roads"][0].update(forward=-1), "roads[0].forward: a lane count, 0 or more, got -1"),
+    (lambda d: d.update(routes=[]), "routes: a town needs at least one route"),
+    (lambda d: d["roads"][1].update(backward=0, obstacles=[{"kind": "barrier", "s": 30, "side": "backward"}]),
+     "roads[1].obstacles[0].side: 'backward', but road J-E has no backward lanes"),
 ])
 def test_errors_name_the_key(mutate, message):
     data = copy.deepcopy(cross_town())
     mutate(data)
-    with pytest.raises(TownError, match=message.replace("[", r"\[").replace("]", r"\]")):
+    pattern = re.escape(message.removesuffix("$")) + ("$" if message.endswith("$") else "")
+    with pytest.raises(TownError, match=pattern):
         parse_town(data)
+
+
+def test_geometry_a_town_file_cannot_have_is_an_error_when_it_is_loaded(tmp_path):
+    """A road bent tighter than a circle through its junctions fails when the town is loaded,
+    naming the road, not when a car first drives it."""
+    data = copy.deepcopy(cross_town())
+    data["roads"][1]["curvature"] = 0.5
+    path = tmp_path / "Tight.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(TownError, match=r"road J-E: curvature: curvature 0.5 too tight for a road of 150 m"):
+        road_map_of(str(path))
+
+
+def test_a_town_file_by_path_drives(tmp_path):
+    path = tmp_path / "MyCross.yaml"
+    path.write_text(yaml.safe_dump(cross_town()))
+    assert drive.main(["--town", str(path), "--routes", "0", "--profile", "ci"]) == 0
+
+
+@pytest.mark.parametrize("text, message", [
+    ("name: X\njunctions: {a: [1, 2\n", "line 3, column 1: not valid YAML"),
+    (b"\x89PNG\x00\xff\xfe", "not a YAML text file"),
+])
+def test_a_broken_town_file_is_named_with_its_line(tmp_path, capsys, text, message):
+    path = tmp_path / "Broken.yaml"
+    path.write_bytes(text.encode() if isinstance(text, str) else text)
+    assert drive.main(["--town", str(path), "--profile", "ci"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and str(path) in err and message in err
 
 
 def test_unknown_town_lists_valid_names():

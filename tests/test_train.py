@@ -17,7 +17,7 @@ import torch
 from benchmark.config import ConfigError, compose
 from benchmark.data.dataset import SequenceDataset
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
-from benchmark.evaluate.closed_loop import drive_route
+from benchmark.evaluate.closed_loop import drive_route, drive_routes
 from benchmark.profiles import profile_from
 from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config,
                                   resolve_precision, sampling_pool, train)
@@ -112,9 +112,24 @@ def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrup
 def test_deployment_modes_drive(uninterrupted, mode):
     model, profile, cfg = load_checkpoint(uninterrupted)
     agent = MileAgent(model, profile.sensors, mode, sequence_length=4, bev_iou=True)
-    result = drive_route(lambda: agent, "Town02", "WetSunset", 0, 0, profile)
+    result = drive_route(lambda slots: agent, "Town02", "WetSunset", 0, 0, profile)
     assert result["inference_hz"] > 0 and 0 <= result["bev_iou"] <= 1
     assert result["steps"] > 0
+
+
+@pytest.mark.parametrize("mode", ["reset", "recurrent_noise"])
+def test_a_route_drives_the_same_alone_and_in_a_batch(uninterrupted, mode):
+    """One forward pass for every route of the batch, padded to its size: route 2 starts when
+    route 0 or 1 ends, so its slot observes while the other imagines (ratio 0.4)."""
+    model, profile, _ = load_checkpoint(uninterrupted)
+
+    def make_agent(slots):
+        return MileAgent(model, profile.sensors, mode, 4, imagination_ratio=0.4, slots=slots, bev_iou=True)
+
+    together = drive_routes(make_agent, "Town05", "WetSunset", [0, 1, 2], 0, profile, batch=2)["routes"]
+    alone = drive_route(make_agent, "Town05", "WetSunset", 2, 0, profile, batch=2)
+    untimed = [{k: v for k, v in r.items() if k not in ("wall_seconds", "inference_hz")} for r in (together[2], alone)]
+    assert untimed[0] == untimed[1] and alone["steps"] > 0 and [r["route"] for r in together] == ["r0", "r1", "r2"]
 
 
 def test_reset_equals_recurrent_while_the_buffer_holds_everything(uninterrupted):

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
+from benchmark.evaluate.agents import stack_frames
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.sensors.frames import grid_centres
 from benchmark.sensors.lidar import LidarConfig
@@ -60,33 +61,68 @@ class Creep:
 
 
 class BaselineAgent:
+    """A baseline driving `slots` routes at once: one forward pass per tick at batch `slots` (idle
+    slots get zero inputs), a controller and a stuck detector per slot."""
+
     def __init__(self, model: torch.nn.Module, sensors: SensorConfig, policy_hz: int,
-                 pid: PidConfig = PidConfig()) -> None:
-        self.model = model
+                 pid: PidConfig = PidConfig(), slots: int = 1) -> None:
+        self.model, self.slots, self.policy_hz = model, slots, policy_hz
         # Only the sensors the network reads are rendered (labels and lidar cost time every tick).
         self.sensors = replace(sensors, bev=None, lidar=sensors.lidar if "lidar" in model.inputs else None)
         if hasattr(model, "speed_intervals"):  # its published agent reads the desired speed its own way
             pid = replace(pid, speed_intervals=model.speed_intervals)
-        self.pid = pid
-        self.seconds: list[float] = []
-        waypoints = getattr(model.cfg, "waypoints", None)
-        self.controller = WaypointController(pid, waypoints.interval, 1.0 / policy_hz) if waypoints else None
-        self.creep = Creep(CreepConfig(), sensors.lidar, policy_hz) if getattr(model, "creeps", False) else None
+        self.pid, self.lidar = pid, sensors.lidar
+        self.waypoints = getattr(model.cfg, "waypoints", None)
+        self.blank: dict | None = None  # an idle slot's inputs, zeros shaped as the first observation's
+        self.controllers: list = [None] * slots
+        self.creeps: list = [None] * slots
+        self.seconds: list[list[float]] = [[] for _ in range(slots)]
+        for k in range(slots):
+            self.reset(k)
+
+    def reset(self, slot: int = 0) -> None:
+        """A new route in `slot`: fresh controller and stuck detector."""
+        if self.waypoints:
+            self.controllers[slot] = WaypointController(self.pid, self.waypoints.interval, 1.0 / self.policy_hz)
+        if getattr(self.model, "creeps", False):
+            self.creeps[slot] = Creep(CreepConfig(), self.lidar, self.policy_hz)
+        self.seconds[slot] = []
+
+    def __call__(self, obs: dict, env) -> np.ndarray:
+        """One route (slot 0): the agent(obs, env) -> action form the data collection drives with."""
+        return self.act([obs], [env])[0]
 
     @torch.no_grad()
-    def __call__(self, obs: dict, env) -> np.ndarray:
+    def act(self, observations: list[dict | None], envs: list) -> list[np.ndarray | None]:
+        """One tick of every slot; None marks an idle slot (its action is None)."""
         start = time.perf_counter()
-        out = self.model.act(**frame_of(obs, self.model.inputs))
-        self.seconds.append(time.perf_counter() - start)
+        live = [k for k, o in enumerate(observations) if o is not None]
+        frames = [frame_of(o, self.model.inputs) if o is not None else None for o in observations]
+        if getattr(self.model, "acts_in_batches", True):
+            if self.blank is None:
+                self.blank = {key: torch.zeros_like(v) for key, v in frames[live[0]].items()}
+            out = self.model.act(**stack_frames([f or self.blank for f in frames]))
+            outs = {k: {key: v[k] for key, v in out.items()} for k in live}
+        else:  # a network whose act() reads one frame (LAV: a variable number of detected agents)
+            outs = {k: {key: v[0] for key, v in self.model.act(**frames[k]).items()} for k in live}
+        seconds = (time.perf_counter() - start) / max(len(live), 1)
+        actions: list[np.ndarray | None] = [None] * self.slots
+        for k in live:
+            self.seconds[k].append(seconds)
+            actions[k] = self._action(outs[k], observations[k], k)
+        return actions
+
+    def _action(self, out: dict[str, torch.Tensor], obs: dict, slot: int) -> np.ndarray:
         if "action" in out:
-            return out["action"][0].float().clamp(-1, 1).numpy()
-        action = self.controller(out["waypoints"][0].float().numpy(), float(obs["speed"][0]))
-        if "brake" in out and bool(out["brake"][0]):
+            return out["action"].float().clamp(-1, 1).numpy()
+        action = self.controllers[slot](out["waypoints"].float().numpy(), float(obs["speed"][0]))
+        if "brake" in out and bool(out["brake"]):
             action[0] = -self.pid.brake
-        if self.creep is not None:
-            action[0] = self.creep(float(action[0]), float(obs["speed"][0]), obs["lidar"])
+        if self.creeps[slot] is not None:
+            action[0] = self.creeps[slot](float(action[0]), float(obs["speed"][0]), obs["lidar"])
         return action
 
-    def summary(self) -> dict:
-        """Inference frequency (Hz, network time only)."""
-        return {"inference_hz": 1.0 / float(np.mean(self.seconds)) if self.seconds else 0.0}
+    def summary(self, slot: int = 0) -> dict:
+        """Inference frequency (Hz, network time only, a batched tick's shared among its routes)."""
+        seconds = self.seconds[slot]
+        return {"inference_hz": 1.0 / float(np.mean(seconds)) if seconds else 0.0}

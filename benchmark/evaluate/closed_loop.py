@@ -1,11 +1,19 @@
 """Closed-loop driving of one agent over a set of routes, with the CARLA metrics per route and
-aggregated. Agents are called as agent(obs, env) -> action (benchmark.evaluate.agents); an agent
-with `sensors` gets the sensors' observations, the privileged ones read the world."""
+aggregated.
+
+An agent drives `slots` routes at once (benchmark.evaluate.agents): each tick it gets every
+slot's observation (None for an idle slot) and returns one action per slot, so that a learned
+agent runs one forward pass for all its routes. Each route keeps its own world, seeded as when
+driven alone; a slot that finishes its route takes the next one. A learned agent's network
+always runs at batch `slots`, idle slots padded, so a route's record does not depend on which
+routes share its batch (tests/test_closed_loop.py), only on the batch size, which the
+evaluation's key names (benchmark/specs/plan.py)."""
 
 from __future__ import annotations
 
 import time
-from typing import Callable
+from dataclasses import dataclass
+from typing import Any, Callable
 
 import gymnasium as gym
 
@@ -13,36 +21,53 @@ from benchmark import ENV_ID, metrics
 from benchmark.profiles import Profile
 
 
-def drive_route(make_agent: Callable[[], object], town: str, weather: str, route: int, seed: int,
-                profile: Profile) -> dict:
-    """Drive one route to its end and return its metrics (paper units) and infraction log."""
-    agent = make_agent()
-    env = gym.make(ENV_ID, town=town, weather=weather, route=route, seed=seed, world=profile.world,
-                   max_route_length=profile.max_route_length, sensors=agent.sensors)
-    obs, _ = env.reset(seed=seed)
-    world_env = env.unwrapped
-    start = time.perf_counter()
-    steps = 0
-    while True:
-        obs, _, terminated, truncated, info = env.step(agent(obs, world_env))
-        steps += 1
-        if terminated or truncated:
-            break
-    result = info["route"]
-    result.update(town=town, weather=weather, seed=seed, steps=steps,
-                  wall_seconds=round(time.perf_counter() - start, 3))
-    if hasattr(agent, "summary"):
-        result.update(agent.summary())
-    return result
+@dataclass
+class _Drive:
+    position: int  # in the list of routes
+    route: int
+    env: Any
+    obs: dict
+    start: float
+    steps: int = 0
 
 
-def drive_routes(make_agent: Callable[[], object], town: str, weather: str, routes: list[int], seed: int,
-                 profile: Profile, progress: Callable[[dict], None] | None = None) -> dict:
-    results = []
-    for route in routes:
-        results.append(drive_route(make_agent, town, weather, route, seed, profile))
-        if progress:
-            progress(results[-1])
+def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, routes: list[int], seed: int,
+                 profile: Profile, progress: Callable[[dict], None] | None = None, batch: int | None = None) -> dict:
+    """Drive every route to its end, `batch` at once (default: the profile's eval.batch);
+    `make_agent(slots)` builds the agent. Returns the aggregate and the per-route results (the
+    order of `routes`); `progress` gets each route's result in that order."""
+    slots = batch or profile.eval_batch
+    agent = make_agent(slots)
+    pending, driving = list(enumerate(routes)), [None] * slots
+    done: dict[int, dict] = {}
+    shown = 0
+    while pending or any(driving):
+        for k in range(slots):
+            if driving[k] is None and pending:
+                position, route = pending.pop(0)
+                env = gym.make(ENV_ID, town=town, weather=weather, route=route, seed=seed, world=profile.world,
+                               max_route_length=profile.max_route_length, sensors=agent.sensors)
+                obs, _ = env.reset(seed=seed)
+                agent.reset(k)
+                driving[k] = _Drive(position, route, env, obs, time.perf_counter())
+        actions = agent.act([d.obs if d else None for d in driving], [d.env.unwrapped if d else None for d in driving])
+        for k, d in enumerate(driving):
+            if d is None:
+                continue
+            d.obs, _, terminated, truncated, info = d.env.step(actions[k])
+            d.steps += 1
+            if terminated or truncated:
+                result = info["route"]
+                result.update(town=town, weather=weather, seed=seed, steps=d.steps,
+                              wall_seconds=round(time.perf_counter() - d.start, 3))
+                if hasattr(agent, "summary"):
+                    result.update(agent.summary(k))
+                done[d.position] = result
+                driving[k] = None
+        while progress and shown < len(routes) and shown in done:
+            progress(done[shown])
+            shown += 1
+    results = [done[i] for i in range(len(routes))]
     summary = metrics.aggregate(results)
     # Background traffic must be credible: the share of routes where NPCs crashed among themselves.
     summary["npc_collision_routes"] = sum(r["npc_collisions"] > 0 for r in results) / len(results)
@@ -50,3 +75,9 @@ def drive_routes(make_agent: Callable[[], object], town: str, weather: str, rout
         if all(key in r for r in results):
             summary[key] = sum(r[key] for r in results) / len(results)
     return {"aggregate": summary, "routes": results}
+
+
+def drive_route(make_agent: Callable[[int], Any], town: str, weather: str, route: int, seed: int,
+                profile: Profile, batch: int | None = None) -> dict:
+    """Drive one route to its end and return its metrics (paper units) and infraction log."""
+    return drive_routes(make_agent, town, weather, [route], seed, profile, batch=batch)["routes"][0]

@@ -1,6 +1,7 @@
-"""A plan's evaluation records as one table: a row per (variant, seed, mode, imagination ratio),
-the metrics averaged over the weathers (each weather drives the same routes, so this is the
-mean over all routes driven, as the paper reports)."""
+"""A plan's evaluation records as tables: `frame_from_records`, a row per (variant, seed, mode,
+imagination ratio), the metrics averaged over the weathers (each weather drives the same routes,
+so this is the mean over all routes driven, as the paper reports); `routes_from_records`, a row
+per route driven, for the per-route statistics (benchmark.report.bootstrap)."""
 
 from __future__ import annotations
 
@@ -31,3 +32,21 @@ def frame_from_records(plan: Plan, results: Path) -> tuple[pd.DataFrame, list[st
     frame = pd.DataFrame(rows).groupby(KEYS, sort=False, dropna=False).mean(numeric_only=True).reset_index()
     frame.insert(1, "label", frame["variant"].map(labels))
     return frame, missing
+
+
+def routes_from_records(plan: Plan, results: Path) -> pd.DataFrame:
+    """One row per route driven: KEYS, town, route, weather, repeat (0: each route is driven once
+    per evaluation) and the route's scores."""
+    rows = []
+    for unit in plan.units["evaluate"]:
+        record = read_json(results / f"{unit.id}.json")
+        if record is None or record.get("status") != "done" or record.get("hash") != unit.key:
+            continue
+        p = unit.payload
+        own = {"variant": p["variant"], "seed": p["seed"], "mode": p["mode"] or "privileged",
+               "imagination_ratio": p["imagination_ratio"]}
+        for route in record.get("routes", []):
+            rows.append({**own, "town": route["town"], "route": route["route"], "weather": route["weather"],
+                         "repeat": route.get("repeat", 0),
+                         **{k: v for k, v in route.items() if isinstance(v, (int, float)) and k != "seed"}})
+    return pd.DataFrame(rows)

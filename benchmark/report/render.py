@@ -19,7 +19,7 @@ from pathlib import Path
 import pandas as pd
 from matplotlib.figure import Figure
 
-from benchmark.report import plots, tables
+from benchmark.report import bootstrap, plots, tables
 from benchmark.report.reference import load_reference, reference_summary
 from benchmark.report.stats import summarise
 from benchmark.specs.schema import Render, Spec, Variant
@@ -66,12 +66,14 @@ def _write(path: Path, data: str | bytes) -> Path:
     return path
 
 
-def render_spec(spec: Spec, frame: pd.DataFrame, out_dir: Path, reference_dir: Path) -> list[Path]:
+def render_spec(spec: Spec, frame: pd.DataFrame, out_dir: Path, reference_dir: Path,
+                routes: pd.DataFrame | None = None, profile: str | None = None) -> list[Path]:
     """Write every file of every render of `spec` under `out_dir`; return their paths in order.
 
     `frame`: one row per evaluation, columns variant, seed, mode, imagination_ratio and the metrics
     (see stats.summarise); it may lack some evaluations (their rows or cells are left out), not all.
-    `reference_dir` holds the paper's <reference>.json files.
+    `reference_dir` holds the paper's <reference>.json files. `routes` (one row per route driven,
+    frame.routes_from_records) adds to each table its per-route statistics (benchmark.report.bootstrap).
     """
     if frame.empty:
         raise ValueError(f"spec {spec.spec}: no evaluation results to render")
@@ -79,12 +81,13 @@ def render_spec(spec: Spec, frame: pd.DataFrame, out_dir: Path, reference_dir: P
     out_dir.mkdir(parents=True, exist_ok=True)
     written = []
     for r in spec.render:
-        files = _render_files(spec, r, frame, Path(reference_dir))
+        files = _render_files(spec, r, frame, Path(reference_dir), routes, profile)
         written += [_write(out_dir / f"{r.name}{suffix}", data) for suffix, data in files.items()]
     return written
 
 
-def _render_files(spec: Spec, r: Render, frame: pd.DataFrame, reference_dir: Path) -> dict[str, str | bytes]:
+def _render_files(spec: Spec, r: Render, frame: pd.DataFrame, reference_dir: Path,
+                  routes: pd.DataFrame | None = None, profile: str | None = None) -> dict[str, str | bytes]:
     """One render's files as {file name suffix: contents}."""
     variants = {v.name: v for v in spec.variants}
 
@@ -107,6 +110,10 @@ def _render_files(spec: Spec, r: Render, frame: pd.DataFrame, reference_dir: Pat
         ".md": f"<!-- {note} -->\n" + tables.markdown(summary, metrics, bold),
         ".csv": summary.to_csv(index=False),
     }
+    if r.kind == "table" and routes is not None and not routes.empty:
+        extra = _route_files(r, keys, routes, label, note, profile, frame)
+        files[".md"] += extra.pop(".md", "")
+        files.update(extra)
     if r.kind != "table":
         fig = _figure(r, summary, label, paper)
         files.update({f".{fmt}": data for fmt, data in plots.encode(fig).items()})
@@ -126,3 +133,22 @@ def _figure(r: Render, summary: pd.DataFrame, label: plots.Label, paper: pd.Data
     if r.kind == "lines":
         return plots.lines(summary, r.x, r.hue, r.metrics, label, paper)
     return plots.breakdown(summary, r.rows, r.metrics, paper)
+
+
+def _route_files(r: Render, keys: list[str], routes: pd.DataFrame, label, note: str, profile: str | None,
+                 frame: pd.DataFrame) -> dict[str, str]:
+    """A table's per-route statistics of its first per-route metric (the driving score where it
+    has one): appended to its Markdown, and as <name>_stats.tex/.csv."""
+    metric = next((m for m in r.metrics if m in routes), None)
+    if metric is None:
+        return {}
+    baseline = _baseline(r, keys, frame)
+    stats = bootstrap.row_statistics(routes, keys, metric, baseline)
+    stats.insert(len(keys), "label", [", ".join(filter(None, (label(k, row[k]) for k in keys)))
+                                      for _, row in stats.iterrows()])
+    reference = label("variant", baseline["variant"]) if baseline and "variant" in baseline else "the first row"
+    noise = bootstrap.noise_floor(routes, metric, baseline) if baseline else None
+    caption = tables.stats_caption(metric, stats, profile, noise, reference)
+    return {".md": f"\n{caption}\n\n" + tables.stats_markdown(stats, metric, reference),
+            "_stats.tex": f"% {note}\n% {caption}\n" + tables.stats_latex(stats, metric, reference),
+            "_stats.csv": stats.to_csv(index=False)}

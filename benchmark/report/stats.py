@@ -1,6 +1,7 @@
 """Seed statistics for the paper's tables: mean +- std (ddof=1), a 95 % Student t-interval and a
-two-sided Welch t-test against a baseline group. With 3 seeds a bootstrap interval collapses to
-[min, max] (REFERENCE.md section 6), so every interval here is parametric.
+two-sided Welch t-test against a baseline group. A bootstrap of the mean of 3 seeds takes at most
+10 distinct values, all within [min, max], so every seed interval here is parametric; the
+per-route statistics (benchmark.report.bootstrap) resample routes' runs instead.
 
 Layout of a summary (what `summarise` returns and every other module of benchmark.report reads):
 one row per group in first-appearance order, a RangeIndex, and flat columns

@@ -178,3 +178,59 @@ def compare_latex(comparison: pd.DataFrame, keys: Sequence[str]) -> str:
 def compare_markdown(comparison: pd.DataFrame, keys: Sequence[str]) -> str:
     """The comparison of `compare` as a Markdown pipe table."""
     return _markdown(*_compare_cells(comparison, keys, _MARKDOWN)[:2])
+
+
+def _interval_cell(value: float, low: float, high: float, decimals: int, d: _Dialect) -> str:
+    if not math.isfinite(value):
+        return d.missing
+    return f"{value:.{decimals}f} [{low:.{decimals}f}, {high:.{decimals}f}]"
+
+
+def _stats_cells(stats: pd.DataFrame, metric: str, reference_label: str,
+                 d: _Dialect) -> tuple[list[str], list[list[str]], set[int]]:
+    """Per-route statistics (benchmark.report.bootstrap.row_statistics with a "label" column):
+    learned rows first, then the Expert."""
+    stats = stats.reset_index(drop=True)
+    places = DECIMALS[metric]
+    expert = _is_expert(stats)
+    body = []
+    for i in [*stats.index[~expert], *stats.index[expert]]:
+        r = stats.loc[i]
+        diff = _interval_cell(r["diff"], r["diff_low"], r["diff_high"], places, d)
+        if r["told_apart"] is False:
+            diff += " (not told apart)"
+        p = d.missing if not math.isfinite(r["p_improvement"]) else f"{r['p_improvement']:.2f}"
+        body.append([d.escape(str(r["label"])), str(int(r["n"])),
+                     _interval_cell(r["mean"], r["mean_low"], r["mean_high"], places, d),
+                     _interval_cell(r["iqm"], r["iqm_low"], r["iqm_high"], places, d), diff, p])
+    rules = {int((~expert).sum())} if expert.any() and not expert.all() else set()
+    header = ["", "n", "Mean", "IQM", f"Difference to {d.escape(reference_label)}", "P(improvement)"]
+    return header, body, rules
+
+
+def stats_caption(metric: str, stats: pd.DataFrame, profile: str | None, noise, reference_label: str) -> str:
+    """What the per-route table shows, its n and profile, and the noise floor (bootstrap.NoiseFloor)."""
+    name = METRICS[metric][0]
+    first = stats.iloc[0]
+    n = f"{int(first['seeds'])} seeds x {int(first['strata'])} routes and weathers x {int(first['repeats'])} repeat(s)"
+    text = (f"{name} per route, n = {n} per row" + (f", profile {profile}" if profile else "")
+            + "; 95 % stratified-bootstrap intervals (benchmark/report/bootstrap.py).")
+    if noise is not None:
+        places = DECIMALS[metric]
+
+        def num(x: float, why: str) -> str:
+            return f"{x:.{places}f}" if math.isfinite(x) else why
+
+        text += (f" Noise floor ({reference_label}, {noise.n}): spread over training seeds "
+                 f"{num(noise.seed_spread, 'not measured (one seed)')}, over evaluation repeats "
+                 f"{num(noise.repeat_spread, 'not measured (one repeat)')}; smallest difference this table "
+                 f"tells from 0: {num(noise.detectable, 'none')}.")
+    return text
+
+
+def stats_markdown(stats: pd.DataFrame, metric: str, reference_label: str) -> str:
+    return _markdown(*_stats_cells(stats, metric, reference_label, _MARKDOWN)[:2])
+
+
+def stats_latex(stats: pd.DataFrame, metric: str, reference_label: str) -> str:
+    return _latex(*_stats_cells(stats, metric, reference_label, _LATEX))

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchmark.sensors.frames import grid_centres, to_pixels, world_to_ego
-from benchmark.sensors.ground import ground_raster
+from benchmark.sensors.ground import ground_of
 from benchmark.sim.signals import GREEN, RED, YELLOW
 
 CLASSES = ("background", "road", "lane_marking", "vehicle", "pedestrian", "green_light", "yellow_light", "red_light")
@@ -48,7 +48,7 @@ class BevRenderer:
         self.cfg = cfg
         self.road_map = road_map
         self.grid = grid_centres(cfg.size, cfg.resolution, cfg.behind)  # (S, S, 2) ego frame
-        self.ground = ground_raster(road_map.town.name)
+        self.ground = ground_of(road_map)
         self.lights = [(j, nb, arm) for j, arms in road_map.arms.items() for nb, arm in arms.items()
                        if arm.signal_group is not None and arm.stop_line is not None]
 

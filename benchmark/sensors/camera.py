@@ -25,7 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from benchmark.sensors.ground import Ground, build_ground, ground_raster
+from benchmark.sensors.ground import Ground, ground_of
 
 # Label codes of `render(world, labels=True)` (int32): 0 is sky or ground; a vehicle pixel holds
 # the car's id (>= 1, the ego is not drawn); the others are a base plus an index.
@@ -263,7 +263,7 @@ class CameraRenderer:
     def __init__(self, road_map, cfg: CameraConfig | None = None, ground=None) -> None:
         self.cfg = cfg = cfg or CameraConfig()
         self.road_map = road_map
-        self.ground = ground if ground is not None else _ground_of(road_map)
+        self.ground = ground if ground is not None else ground_of(road_map)
         self.shape = cfg.shape
         h, w = self.shape
         self.K = intrinsics(cfg)
@@ -722,12 +722,3 @@ class CameraRenderer:
                 emit[fi] = np.where(on[:, None], _LAMP_ON[slot], _LAMP_OFF[slot])
 
 
-def _ground_of(road_map):
-    """The shipped town's cached raster when `road_map` is that town's, else one built for it."""
-    from benchmark.sim.env import road_map_of
-    from benchmark.sim.town import TOWN_DIR
-
-    name = road_map.town.name
-    if (TOWN_DIR / f"{name}.yaml").exists() and road_map_of(name) is road_map:
-        return ground_raster(name)
-    return build_ground(road_map)

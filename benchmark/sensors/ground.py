@@ -1,6 +1,6 @@
 """A top-down class raster of a town's ground, shared by the camera and the BEV labels.
 
-The ground of a town is drawn once per process (`ground_raster(town)`, cached by town name) with
+The ground of a town is drawn once per process (`ground_of(road_map)`, cached per road map) with
 PIL's C rasteriser into a uint8 raster of `Ground` classes at `RESOLUTION` m per pixel. Most of a
 town is grass between the streets, so the raster is stored as 256 x 256 pixel tiles and only the
 tiles that hold something other than off-road are kept: memory follows the road area, not the
@@ -18,9 +18,10 @@ one.
 
 from __future__ import annotations
 
+from collections import OrderedDict
+
 from dataclasses import dataclass
 from enum import IntEnum
-from functools import lru_cache
 
 import numpy as np
 from PIL import Image, ImageDraw
@@ -128,12 +129,21 @@ class GroundRaster:
         return full[: self.rows, : self.cols]
 
 
-@lru_cache(maxsize=8)
-def ground_raster(town: str, resolution: float = RESOLUTION) -> GroundRaster:
-    """The ground raster of a shipped town (built once per process and town)."""
-    from benchmark.sim.env import road_map_of
+_RASTERS: OrderedDict[int, tuple[RoadMap, GroundRaster]] = OrderedDict()  # by road map, most recent last
 
-    return build_ground(road_map_of(town), resolution)
+
+def ground_of(road_map: RoadMap) -> GroundRaster:
+    """The ground raster of a road map, built once per process and road map (a shipped town's or
+    a town file's: `road_map_of` gives each one road map object; a hand-made map gets its own)."""
+    key = id(road_map)
+    if key in _RASTERS and _RASTERS[key][0] is road_map:
+        _RASTERS.move_to_end(key)
+        return _RASTERS[key][1]
+    raster = build_ground(road_map)
+    _RASTERS[key] = (road_map, raster)  # the map is kept, so its id is not reused while cached
+    while len(_RASTERS) > 8:
+        _RASTERS.popitem(last=False)
+    return raster
 
 
 def build_ground(road_map: RoadMap, resolution: float = RESOLUTION) -> GroundRaster:

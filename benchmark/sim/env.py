@@ -27,8 +27,22 @@ N_NEIGHBOURS = 8
 
 @lru_cache(maxsize=8)
 def road_map_of(town: str) -> RoadMap:
-    """Towns are immutable: build each geometry once per process."""
-    return build_road_map(load_town(town))
+    """Towns are immutable: build each geometry once per process. Every rule that building the
+    road map or its routes can trip is a TownError naming the town (a town file is checked whole
+    when it is loaded, before anything drives)."""
+    town_data = load_town(town)
+    try:
+        road_map = build_road_map(town_data)
+    except TownError:
+        raise
+    except ValueError as err:
+        raise TownError(f"{town}: {err}") from None
+    for route in town_data.routes:
+        try:
+            plan_route(road_map, route)
+        except (ValueError, KeyError, StopIteration) as err:
+            raise TownError(f"{town}: route {route.name} ({' -> '.join(route.path)}) cannot be driven: {err}") from None
+    return road_map
 
 
 class UrbanDrivingEnv(gym.Env):

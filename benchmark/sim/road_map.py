@@ -14,7 +14,7 @@ from highway_env.road.lane import LineType
 from highway_env.road.road import RoadNetwork
 
 from benchmark.sim.lanes import PolylineLane, arc, bezier, offset_polyline
-from benchmark.sim.town import Town
+from benchmark.sim.town import Town, TownError
 
 LaneIndex = tuple[str, str, int]
 
@@ -116,7 +116,8 @@ def _road_centreline(start: np.ndarray, end: np.ndarray, curvature: float) -> np
         return np.linspace(start, end, n)
     radius = 1.0 / abs(curvature)
     if chord > 2 * radius:
-        raise ValueError(f"curvature {curvature} too tight for a road of {chord:.0f} m")
+        raise ValueError(f"curvature {curvature} too tight for a road of {chord:.0f} m between its junctions "
+                         f"(at most {2 / chord:.4g} 1/m: a circle through both ends)")
     d = (end - start) / chord
     left = np.array([-d[1], d[0]])
     sign = np.sign(curvature)
@@ -151,7 +152,10 @@ def build_road_map(town: Town) -> RoadMap:
     centres: dict[str, np.ndarray] = {}
     arms: dict[str, dict[str, Arm]] = {n: {} for n in town.junctions}
     for road in town.roads:
-        pts = _road_centreline(pos[road.start], pos[road.end], road.curvature)
+        try:
+            pts = _road_centreline(pos[road.start], pos[road.end], road.curvature)
+        except ValueError as err:
+            raise TownError(f"{town.name}: road {road.name}: curvature: {err}") from None
         centres[road.name] = pts
         for here, there, seq, fwd in ((road.start, road.end, pts, True), (road.end, road.start, pts[::-1], False)):
             u = seq[1] - seq[0]

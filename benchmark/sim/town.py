@@ -9,7 +9,7 @@ writing a file, no code.
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -131,11 +131,11 @@ def _build(cls: type, data: Any, where: str, **fixed: Any):
     for f in fields(cls):
         if f.name in data:
             kwargs[f.name] = _coerce(data[f.name], f.type, f"{where}.{f.name}")
-    try:
-        return cls(**kwargs)
-    except TypeError as err:  # a required key is missing
-        missing = [f.name for f in fields(cls) if f.name not in kwargs]
-        raise TownError(f"{where}: missing key(s) {', '.join(missing)}") from err
+    required = [f.name for f in fields(cls) if f.name not in kwargs
+                and f.default is MISSING and f.default_factory is MISSING]
+    if required:
+        raise TownError(f"{where}: missing key(s) {', '.join(required)}")
+    return cls(**kwargs)
 
 
 def _coerce(value: Any, annotation: str, where: str) -> Any:
@@ -198,16 +198,24 @@ def parse_town(data: Any, source: str = "town") -> Town:
         for end in (road.start, road.end):
             if end not in junctions:
                 raise TownError(f"{where}: {unknown('junction', end, list(junctions))}")
-        if road.forward < 0 or road.backward < 0 or road.forward + road.backward == 0:
-            raise TownError(f"{where}: forward/backward lane counts must be >= 0 and not both 0")
+        for side in ("forward", "backward"):
+            if getattr(road, side) < 0:
+                raise TownError(f"{where}.{side}: a lane count, 0 or more, got {getattr(road, side)}")
+        if road.forward + road.backward == 0:
+            raise TownError(f"{where}: forward and backward are both 0; a road needs lanes one way at least")
         for k, o in enumerate(road.obstacles):
             if o.kind not in OBSTACLE_KINDS:
                 raise TownError(f"{where}.obstacles[{k}].kind: {unknown('obstacle kind', o.kind, list(OBSTACLE_KINDS))}")
             if o.side not in ("forward", "backward"):
                 raise TownError(f"{where}.obstacles[{k}].side: must be 'forward' or 'backward', got {o.side!r}")
+            if getattr(road, o.side) == 0:
+                raise TownError(f"{where}.obstacles[{k}].side: {o.side!r}, but road {road.name} has no {o.side} "
+                                f"lanes (forward {road.forward}, backward {road.backward})")
         roads.append(road)
     _check_graph(junctions, roads, source)
     routes = tuple(_build(Route, spec, f"{source}.routes[{i}]") for i, spec in enumerate(data["routes"] or []))
+    if not routes:
+        raise TownError(f"{source}.routes: a town needs at least one route (a list of junction paths), got none")
     edges = {(r.start, r.end) for r in roads if r.forward} | {(r.end, r.start) for r in roads if r.backward}
     for i, route in enumerate(routes):
         for a, b in zip(route.path, route.path[1:]):
@@ -241,13 +249,30 @@ def available_towns() -> list[str]:
     return sorted(p.stem for p in TOWN_DIR.glob("*.yaml"))
 
 
+def is_town_path(name_or_path: str | Path) -> bool:
+    """A town given as a file (a .yaml/.yml name), not as one of the package's names."""
+    return Path(name_or_path).suffix in (".yaml", ".yml")
+
+
+def check_town(name_or_path: str | Path) -> None:
+    """TownError unless `name_or_path` is a shipped town's name or an existing town file."""
+    if is_town_path(name_or_path):
+        if not Path(name_or_path).is_file():
+            raise TownError(f"town file {name_or_path}: no such file")
+    elif str(name_or_path) not in available_towns():
+        raise TownError(unknown("town", str(name_or_path), available_towns()) + ", or a path to a town .yaml file")
+
+
 def load_town(name_or_path: str | Path) -> Town:
     """Load a shipped town by name (Town01..Town06) or any town file by path."""
-    path = Path(name_or_path)
-    if path.suffix not in (".yaml", ".yml"):
-        if str(name_or_path) not in available_towns():
-            raise TownError(unknown("town", str(name_or_path), available_towns()))
-        path = TOWN_DIR / f"{name_or_path}.yaml"
-    with open(path) as f:
-        data = yaml.safe_load(f)
-    return parse_town(data, source=path.stem)
+    check_town(name_or_path)
+    path = Path(name_or_path) if is_town_path(name_or_path) else TOWN_DIR / f"{name_or_path}.yaml"
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        line = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
+        raise TownError(f"town file {path}:{line} not valid YAML ({err.problem or err.context})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise TownError(f"town file {path}: not a YAML text file ({type(err).__name__})") from None
+    return parse_town(data, source=str(path) if is_town_path(name_or_path) else path.stem)

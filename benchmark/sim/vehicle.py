@@ -12,7 +12,7 @@ from highway_env.vehicle.kinematics import Vehicle
 
 from benchmark.sim.road_map import LaneIndex, RoadMap
 
-MAX_STEERING = np.pi / 3  # front wheel angle at steering action 1 (REFERENCE 4: no clipping of the expert)
+MAX_STEERING = np.pi / 3  # front wheel angle at steering action 1 (measured: the expert's commands stay within it)
 MAX_ACCELERATION = 6.0  # m/s^2 at acceleration action 1
 # Rolling resistance and drag (1/s): holding a speed takes throttle, as in CARLA, so the
 # expert's acceleration action is informative while cruising instead of zero.

@@ -1,5 +1,5 @@
-"""Launchers, on submitit directly (REFERENCE section 6: the hydra launcher plugin blocks until
-every job ends, reports failures as successes and has no concurrency cap):
+"""Launchers, on submitit directly (hydra-submitit-launcher, as its issue tracker reports, blocks
+until every job ends, reports failures as successes and has no concurrency cap):
 
   debug   in this process, one unit after another (a debugger sees everything)
   local   submitit local jobs, at most `max_parallel` at once, and no more than the cores hold at

@@ -5,7 +5,8 @@ train (variant x seed) -> evaluate (model x weather x deployment mode x imaginat
 A train unit's hash is that of its resolved config (minus where things are written) and of its data
 set's key, so every spec that trains the same model on the same data shares one checkpoint, and a
 new data version (a dataclass default, not a config key) retrains; an evaluation unit's hash also covers
-the checkpoint's contents (REFERENCE section 6: keyed by arguments alone, a cache goes stale).
+the checkpoint's contents (a cache keyed by arguments alone goes stale when a model changes, as
+lm-evaluation-harness's request cache did).
 """
 
 from __future__ import annotations
@@ -75,7 +76,9 @@ def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfi
 def config_hash(config: dict, data_key: str) -> str:
     """The hash of a resolved config (a plain dict) without where and how it runs, and of the
     key of the data it trains on."""
-    return digest({"config": {k: v for k, v in config.items() if k not in NOT_HASHED}, "data": data_key})
+    kept = {k: v for k, v in config.items() if k not in NOT_HASHED}
+    kept["eval"] = {k: v for k, v in kept.get("eval", {}).items() if k != "batch"}  # how evaluations drive, not what trains
+    return digest({"config": kept, "data": data_key})
 
 
 def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Plan:
@@ -86,6 +89,9 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
     limits = OmegaConf.to_container(base.eval, resolve=True)
     weathers = list(spec.eval.weathers)[: limits.get("weathers") or None]
     settings = [{"town": s.town, "routes": _routes(s.town, s.routes, limits.get("routes"))} for s in spec.eval.settings]
+    # Routes driven at once change a learned agent's floats (its batch's kernels), so an evaluation's
+    # key names its batch; one route at a time, the first way of driving, goes unnamed.
+    batch = {"batch": limits["batch"]} if limits.get("batch", 1) != 1 else {}
     collect: dict[str, Unit] = {}
     train: list[Unit] = []
     evaluate: list[Unit] = []
@@ -94,7 +100,7 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
             if variant.agent != "model":
                 for weather in weathers:
                     ev = {"agent": variant.agent, "settings": settings, "weather": weather, "seed": seed,
-                          "profile": profile, "mode": None, "imagination_ratio": 0.0}
+                          "profile": profile, "mode": None, "imagination_ratio": 0.0, **batch}
                     evaluate.append(Unit("evaluate", digest(ev), f"evaluate {variant.name} seed {seed} {weather}",
                                          {**ev, "variant": variant.name}))
                 continue
@@ -111,7 +117,7 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
                     for weather in weathers:
                         ev = {"train": key, "settings": settings, "weather": weather, "seed": seed, "mode": mode,
                               "imagination_ratio": ratio, "noise": spec.eval.noise, "bev_iou": spec.eval.bev_iou,
-                              "profile": profile}
+                              "profile": profile, **batch}
                         evaluate.append(Unit("evaluate", digest(ev),
                                              f"evaluate {variant.name} seed {seed} {mode} r={ratio:g} {weather}",
                                              {**ev, "variant": variant.name}, (f"train-{key}",)))

@@ -17,7 +17,7 @@ import yaml
 from benchmark.config import ConfigError, build
 from benchmark.evaluate.agents import MODES
 from benchmark.sim.expert import AGENTS as PRIVILEGED
-from benchmark.sim.town import TownError, available_towns, unknown
+from benchmark.sim.town import TownError, unknown
 from benchmark.sim.weather import TEST_WEATHERS, TRAIN_WEATHERS, WEATHERS
 
 # metric key -> (the paper's column header, higher is better)
@@ -105,10 +105,16 @@ def load_spec(path: str | Path) -> Spec:
     path = Path(path)
     if not path.exists():
         raise SpecError(f"{path}: no such spec file")
+    if not path.is_file():
+        raise SpecError(f"{path}: a folder, not a spec file (the paper's specs: ablations/*.yaml)")
     try:
         data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as err:
-        raise SpecError(f"{path}: not valid YAML: {err}") from None
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        line = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
+        raise SpecError(f"{path}:{line} not valid YAML ({err.problem or err.context})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise SpecError(f"{path}: not a YAML text file ({type(err).__name__})") from None
     try:
         return validate(_normalise(data))
     except (ConfigError, TownError, SpecError) as err:
@@ -175,9 +181,10 @@ def _check_eval(ev: EvalSettings) -> None:
     if not ev.settings:
         raise SpecError("eval.settings: needs at least one town")
     for s in ev.settings:
-        if s.town not in available_towns():
-            raise SpecError("eval.settings.town: " + unknown("town", s.town, available_towns()))
-        count = len(road_map_of(s.town).town.routes)
+        try:
+            count = len(road_map_of(s.town).town.routes)  # a name or a town file, checked whole
+        except TownError as err:
+            raise SpecError(f"eval.settings.town: {err}") from None
         bad = [r for r in s.routes or () if not 0 <= r < count]
         if bad:
             raise SpecError(f"eval.settings.routes: {s.town} has routes 0-{count - 1}, got {bad[0]}")

@@ -164,22 +164,23 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
         profile = get_profile(p["profile"])
         kernels.use(profile.kernels)  # a privileged agent computes no tensors; its record says the plan's kernels
 
-        def make_agent():
-            return Privileged(p["agent"])
+        def make_agent(slots: int):
+            return Privileged(p["agent"], slots)
     else:
         cache = Path(ctx.cache)
         extra["weights_sha256"] = weights_sha256(cache, p["train"])
         model, profile, cfg = load_checkpoint(run_dir(cache, p["train"]))
         T = int(cfg.train.sequence_length)
 
-        def make_agent():
+        def make_agent(slots: int):
             if cfg.model.name in BASELINES:  # single-frame agents: no deployment modes
-                return BaselineAgent(model, profile.sensors, profile.world.policy_hz)
+                return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
             return MileAgent(model, profile.sensors, p["mode"], T, p["noise"], p["imagination_ratio"],
-                             profile.world.policy_hz, p["seed"], p["bev_iou"])
+                             profile.world.policy_hz, p["seed"], p["bev_iou"], slots)
     routes = []
     for setting in p["settings"]:
-        routes += drive_routes(make_agent, setting["town"], p["weather"], setting["routes"], p["seed"], profile)["routes"]
+        routes += drive_routes(make_agent, setting["town"], p["weather"], setting["routes"], p["seed"], profile,
+                               batch=p.get("batch", 1))["routes"]
     return {"metrics": route_metrics(routes), "routes": [_brief(r) for r in routes], **extra}
 
 

@@ -62,13 +62,29 @@ class Breakdown:
         return self.compute_s + self.optimizer_s + self.data_s
 
 
-def parts_of(model: nn.Module) -> dict[str, nn.Module]:
-    """The model's children by name, the containers of EXPAND replaced by their own children."""
-    parts = {}
-    for name, child in model.named_children():
-        grand = dict(child.named_children()) if name in EXPAND else {}
-        parts.update({f"{name}.{k}": m for k, m in grand.items()} if grand else {name: child})
-    return parts
+def parts_of(model: nn.Module, batch: dict) -> dict[str, nn.Module]:
+    """The model's children by name that its loss calls; a child it does not call as a module (a
+    container whose layers the parent runs itself) or one of EXPAND, by its own children, likewise."""
+    called: set[int] = set()
+    handles = [m.register_forward_pre_hook(lambda m, a: called.add(id(m))) for m in model.modules()]
+    try:
+        with torch.no_grad():
+            model.losses(batch)
+    finally:
+        for h in handles:
+            h.remove()
+
+    def walk(module: nn.Module, prefix: str, depth: int) -> dict[str, nn.Module]:
+        out = {}
+        for name, child in module.named_children():
+            path = f"{prefix}{name}"
+            if id(child) in called and not (depth == 0 and name in EXPAND and any(True for _ in child.children())):
+                out[path] = child
+            elif depth < 3:
+                out.update(walk(child, path + ".", depth + 1))
+        return out
+
+    return walk(model, "", 0)
 
 
 def matmul_rate(size: int = 2048, seconds: float = 1.0) -> float:
@@ -84,7 +100,8 @@ def matmul_rate(size: int = 2048, seconds: float = 1.0) -> float:
 
 def _sequence_nr() -> int:
     """The autograd sequence number the next node will get (numbers grow with every node made)."""
-    return (_ONE * 1.0).grad_fn._sequence_nr() + 1
+    with torch.enable_grad():  # inside a frozen teacher's no_grad too
+        return (_ONE * 1.0).grad_fn._sequence_nr() + 1
 
 
 class _FlopMode(TorchDispatchMode):
@@ -195,7 +212,7 @@ def breakdown(model: nn.Module, optimizer: torch.optim.Optimizer, batches: list[
               load_s: float, steps: int = 6, grad_clip: float = 1.0) -> Breakdown:
     """Time `steps` plain iterations over `batches` (cycled; after two of warm-up), then split them
     by part. `load_s`: the seconds one batch took to read from the data set and collate."""
-    parts = parts_of(model)
+    parts = parts_of(model, batches[0])
     model.train()
     seconds = {"forward": 0.0, "backward": 0.0, "optimizer": 0.0}
     for k in range(steps + 2):

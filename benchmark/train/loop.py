@@ -232,7 +232,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
     T = sequence_length(cfg)
     seed_everything(int(cfg.seed))
-    model = build_model(cfg.model, profile.sensors).to(device)
+    model = kernels.training_layout(profile.kernels, build_model(cfg.model, profile.sensors).to(device))
     ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
     check_phases(ends, tcfg)  # before anything is written
     out.mkdir(parents=True, exist_ok=True)

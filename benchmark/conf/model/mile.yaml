@@ -1,4 +1,4 @@
-# MILE at the paper's sizes (REFERENCE section 2); profiles shrink it.
+# MILE at the paper's sizes (the paper's appendix and wayveai/mile's mile/config.py); profiles shrink it.
 name: mile
 encoder:
   widths: [64, 128, 256, 512]

@@ -1,4 +1,5 @@
-# AdamW (no decay on biases and norms), OneCycleLR, bf16 autocast where the hardware has it (REFERENCE 2, 5).
+# AdamW (no decay on biases and norms), OneCycleLR (wayveai/mile's mile/config.py), bf16 autocast where
+# the hardware is fast in it (benchmark/train/loop.py: resolve_precision, docs/deviations.md).
 steps: 50000
 batch_size: 64
 sequence_length: 12

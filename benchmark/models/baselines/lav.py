@@ -129,6 +129,7 @@ class Planner(nn.Module):
 
 
 class Lav(nn.Module):
+    acts_in_batches = False  # act() reads one frame: each has its own number of detected agents
     fields = ("image", "lidar", "speed", "route_map", "route", "vehicles", "bev", "centre")
     inputs = ("image", "lidar", "speed", "route_map")
 
