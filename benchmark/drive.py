@@ -22,6 +22,7 @@ from benchmark.cli import add_profile, add_town, add_weather
 from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
 from benchmark.evaluate.closed_loop import drive_routes
+from benchmark.evaluate.user_agents import AgentError, Slots, is_import_path, load_class
 from benchmark.metrics import collision_sides
 from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile
@@ -51,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     learned = ["mile", *BASELINES]
     agents = list(PRIVILEGED) + learned
     ap.add_argument("--agent", default="expert", help=f"one of {', '.join(agents)} (default expert; a learned "
-                    "agent needs --checkpoint)")
+                    "agent needs --checkpoint), or a user's agent: module:Class or path/to/file.py:Class "
+                    "(docs/agents.md)")
+    ap.add_argument("--agent-kwargs", default="{}", help="a user's agent's keyword arguments, as JSON")
     add_town(ap)
     add_weather(ap, "CloudyNoon")
     ap.add_argument("--routes", default="all", help="'all' or comma-separated route indices of the town, e.g. 0,3,7")
@@ -67,8 +70,11 @@ def main(argv: list[str] | None = None) -> int:
                     help="routes driven at once, one forward pass per tick for all (default: the profile's eval.batch)")
     args = ap.parse_args(argv)
     try:
-        if args.agent not in agents:
-            raise TownError(unknown("agent", args.agent, agents))
+        kwargs = agent_kwargs(args.agent_kwargs)
+        if is_import_path(args.agent):
+            load_class(args.agent)  # a user's agent: importable, with its __call__
+        elif args.agent not in agents:
+            raise TownError(unknown("agent", args.agent, agents) + ", or module:Class, or path/to/file.py:Class")
         if args.agent in learned and not args.checkpoint:
             raise TownError(f"--agent {args.agent} needs --checkpoint RUN_DIR (without one: {', '.join(PRIVILEGED)})")
         if args.mode not in MODES:
@@ -86,7 +92,7 @@ def main(argv: list[str] | None = None) -> int:
             model, profile, cfg = load_checkpoint(args.checkpoint)
             if cfg.model.name != args.agent:
                 raise TownError(f"{args.checkpoint} holds a {cfg.model.name} model, not {args.agent}")
-    except (TownError, CheckpointError) as err:
+    except (TownError, CheckpointError, AgentError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     print(f"{args.agent} on {args.town} / {args.weather}, profile {profile.name}, seed {args.seed}")
@@ -103,10 +109,17 @@ def main(argv: list[str] | None = None) -> int:
         def make_agent(slots: int):
             return MileAgent(model, profile.sensors, args.mode, int(cfg.train.sequence_length), args.noise,
                              args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou, slots)
+    elif is_import_path(args.agent):
+        def make_agent(slots: int):
+            return Slots(args.agent, profile.sensors, profile.world.policy_hz, kwargs, slots)
     else:
         def make_agent(slots: int):
             return Privileged(args.agent, slots)
-    out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch)
+    try:
+        out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch)
+    except AgentError as err:  # a user's agent broke the protocol while driving
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     agg = out["aggregate"]
     print(f"{'mean':>6} " + " ".join(f"{agg[c]:>18.3f}" for c in COLUMNS))
     if "inference_hz" in agg:
@@ -125,6 +138,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         write_atomic(Path(args.json), json.dumps(out, indent=1, default=float))
     return 0
+
+
+def agent_kwargs(text: str) -> dict:
+    try:
+        kwargs = json.loads(text)
+    except json.JSONDecodeError as err:
+        raise TownError(f"--agent-kwargs {text!r}: not JSON ({err.msg})") from None
+    if not isinstance(kwargs, dict):
+        raise TownError(f"--agent-kwargs {text!r}: expected a JSON object, such as '{{\"threshold\": 40}}'")
+    return kwargs
 
 
 def check_output(path: str) -> None:

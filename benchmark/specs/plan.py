@@ -100,7 +100,8 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
             if variant.agent != "model":
                 for weather in weathers:
                     ev = {"agent": variant.agent, "settings": settings, "weather": weather, "seed": seed,
-                          "profile": profile, "mode": None, "imagination_ratio": 0.0, **batch}
+                          "profile": profile, "mode": None, "imagination_ratio": 0.0, **batch,
+                          **({"kwargs": dict(variant.agent_kwargs)} if variant.agent_kwargs else {})}
                     evaluate.append(Unit("evaluate", digest(ev), f"evaluate {variant.name} seed {seed} {weather}",
                                          {**ev, "variant": variant.name}))
                 continue

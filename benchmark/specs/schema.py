@@ -16,6 +16,7 @@ import yaml
 
 from benchmark.config import ConfigError, build
 from benchmark.evaluate.agents import MODES
+from benchmark.evaluate.user_agents import AgentError, is_import_path, load_class
 from benchmark.sim.expert import AGENTS as PRIVILEGED
 from benchmark.sim.town import TownError, unknown
 from benchmark.sim.weather import TEST_WEATHERS, TRAIN_WEATHERS, WEATHERS
@@ -46,7 +47,8 @@ class Variant:
     name: str  # the row's key, e.g. "no_3d"
     label: str = ""  # the paper's row text
     overrides: tuple[str, ...] = ()  # hydra overrides on the base config
-    agent: str = "model"  # "model": trained, then driven; or a privileged agent driven as is
+    agent: str = "model"  # "model": trained, then driven; a privileged agent; or a user's module:Class
+    agent_kwargs: dict[str, Any] = field(default_factory=dict)  # a user's agent's keywords (YAML scalars, lists)
     profiles: dict[str, tuple[str, ...]] = field(default_factory=dict)  # more overrides on one profile only
 
     def overrides_for(self, profile: str) -> tuple[str, ...]:
@@ -153,8 +155,20 @@ def validate(data: dict) -> Spec:
         raise SpecError(f"variants: names must be unique, got {names}")
     agents = ["model", *PRIVILEGED]
     for v in spec.variants:
-        if v.agent not in agents:
-            raise SpecError(f"variants.{v.name}.agent: " + unknown("agent", v.agent, agents))
+        if is_import_path(v.agent):
+            try:
+                load_class(v.agent)
+            except AgentError as err:
+                raise SpecError(f"variants.{v.name}.agent: {err}") from None
+        elif v.agent not in agents:
+            raise SpecError(f"variants.{v.name}.agent: " + unknown("agent", v.agent, agents)
+                            + ", or a user's agent as module:Class or path/to/file.py:Class (docs/agents.md)")
+        if v.agent_kwargs and not is_import_path(v.agent):
+            raise SpecError(f"variants.{v.name}.agent_kwargs: only a user's agent (module:Class) takes keywords")
+        for key, value in v.agent_kwargs.items():
+            if not isinstance(value, (str, int, float, bool, list)):
+                raise SpecError(f"variants.{v.name}.agent_kwargs.{key}: expected a number, string, true/false or "
+                                f"list, got {value!r}")
         if v.agent != "model" and v.overrides_for_all():
             raise SpecError(f"variants.{v.name}: a privileged agent ({v.agent}) takes no overrides")
         from benchmark.profiles import PROFILE_NAMES

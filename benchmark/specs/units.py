@@ -154,6 +154,7 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     from benchmark.evaluate.agents import MileAgent, Privileged, load_checkpoint
     from benchmark.evaluate.baseline_agents import BaselineAgent
     from benchmark.evaluate.closed_loop import drive_routes
+    from benchmark.evaluate.user_agents import Slots, is_import_path
     from benchmark.models.registry import BASELINES
     from benchmark.profiles import get_profile
 
@@ -165,6 +166,8 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
         kernels.use(profile.kernels)  # a privileged agent computes no tensors; its record says the plan's kernels
 
         def make_agent(slots: int):
+            if is_import_path(p["agent"]):  # a user's agent (benchmark/evaluate/user_agents.py)
+                return Slots(p["agent"], profile.sensors, profile.world.policy_hz, p.get("kwargs"), slots)
             return Privileged(p["agent"], slots)
     else:
         cache = Path(ctx.cache)

@@ -1,0 +1,89 @@
+"""A user's agent outside the package (examples/red_brake.py): driven by path or module name,
+scored like the package's rows, and refused with one line when it breaks the protocol."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import yaml
+
+from benchmark import drive
+from benchmark.run import main as run_main
+
+REPO = Path(__file__).parent.parent
+EXAMPLE = str(REPO / "examples" / "red_brake.py") + ":RedBrake"
+
+
+def test_a_users_agent_file_drives_and_scores(tmp_path):
+    out = tmp_path / "r.json"
+    assert drive.main(["--agent", EXAMPLE, "--town", "Town05", "--routes", "0", "--profile", "ci",
+                       "--json", str(out), "--agent-kwargs", '{"cruise": 4.0}']) == 0
+    text = out.read_text()
+    assert '"route_completion"' in text and "red_brake.py:RedBrake" in text
+
+
+def _write(tmp_path: Path, body: str) -> str:
+    path = tmp_path / "mine.py"
+    path.write_text(body)
+    return str(path)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda t: "examples/nothing_here.py:X", "no file examples/nothing_here.py"),
+    (lambda t: "examples.red_brake:Nope", "has no class Nope; its classes: RedBrake"),
+    (lambda t: _write(t, "raise RuntimeError('broken on import')\n") + ":A", "RuntimeError: broken on import"),
+    (lambda t: _write(t, "class A:\n    def __init__(self, sensors, hz):\n        pass\n") + ":A",
+     "A has no __call__(obs, env) -> action"),
+    (lambda t: _write(t, "class A:\n    def __init__(self, sensors):\n        pass\n"
+                         "    def __call__(self, obs, env):\n        return [0.0, 0.0]\n") + ":A",
+     "A(sensors, policy_hz, **kwargs) failed"),
+    (lambda t: _write(t, "class A:\n    def __init__(self, sensors, hz):\n        pass\n"
+                         "    def __call__(self, obs, env):\n        return [0.5]\n") + ":A",
+     "returned an action of shape (1,), expected (2,)"),
+    (lambda t: _write(t, "class A:\n    def __init__(self, sensors, hz):\n        pass\n"
+                         "    def __call__(self, obs, env):\n        return [3.0, 0.0]\n") + ":A",
+     "expected finite values in [-1, 1]"),
+])
+def test_an_agent_that_breaks_the_protocol_exits_2_naming_what(tmp_path, capsys, make, message):
+    code = drive.main(["--agent", make(tmp_path), "--town", "Town05", "--routes", "0", "--profile", "ci"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err.count("\n") == 0 and message in err, err
+
+
+def test_a_users_agent_is_a_row_of_a_table_beside_mile(tmp_path, monkeypatch):
+    """A copy of Table 1's spec, cut to MILE, the user's agent by module name and the expert."""
+    monkeypatch.setenv("MILE_BENCH_CACHE", str(tmp_path / "cache"))
+    monkeypatch.syspath_prepend(str(REPO))
+    spec = yaml.safe_load((REPO / "ablations" / "baselines.yaml").read_text())
+    steps = ["train.steps=12", "train.checkpoint_every=6", "train.log_every=6"]
+    spec["variants"] = [{"name": "mile", "label": "MILE", "overrides": steps},
+                        {"name": "red_brake", "label": "Red brake (user)", "agent": "examples.red_brake:RedBrake",
+                         "agent_kwargs": {"cruise": 4.0}},
+                        {"name": "expert", "label": "Expert", "agent": "expert"}]
+    spec["seeds"] = [0]
+    spec["eval"]["settings"] = [{"town": "Town05", "routes": [0]}]
+    path = tmp_path / "mine.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    assert run_main([str(path), "--profile", "ci", "--launcher", "debug", "--results", str(tmp_path / "results"),
+                     "--tables", str(tmp_path / "tables")]) == 0
+    table = next((tmp_path / "tables").glob("*/ci/*.md")).read_text()
+    rows = [line for line in table.splitlines() if line.startswith("| Red brake (user)")]
+    assert len(rows) == 2  # in the table and in its per-route statistics, with its difference to MILE
+    assert "MILE" in table and "Expert" in table
+
+
+def test_an_agent_that_is_not_privileged_sees_its_sensors_only(tmp_path):
+    seen = tmp_path / "seen.txt"
+    path = _write(tmp_path, f"""
+class A:
+    def __init__(self, sensors, hz):
+        pass
+    def __call__(self, obs, env):
+        with open({str(seen)!r}, "a") as f:
+            f.write(",".join(sorted(obs)) + ";" + str(env is None) + "\\n")
+        return [0.0, 0.0]
+""")
+    assert drive.main(["--agent", path + ":A", "--town", "Town05", "--routes", "0", "--profile", "ci"]) == 0
+    keys, no_env = seen.read_text().splitlines()[0].split(";")
+    assert "vehicles" not in keys and "light" not in keys and "image" in keys and no_env == "True"
