@@ -6,6 +6,7 @@ never passes silently."""
 from __future__ import annotations
 
 import dataclasses
+import os
 import re
 import types
 import typing
@@ -39,7 +40,19 @@ def _hydra_compose(overrides: list[str] | tuple[str, ...]) -> DictConfig:
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        return hydra_compose("config", overrides=list(overrides))
+        return hydra_compose("config", overrides=[*search_path(overrides), *overrides])
+
+
+CONFIG_PATH = "MILE_BENCH_CONFIG_PATH"  # folders of a user's own config groups (model/<name>.yaml, ...)
+
+
+def search_path(overrides: list[str] | tuple[str, ...]) -> list[str]:
+    """hydra's search path with the folders of $MILE_BENCH_CONFIG_PATH (os.pathsep between them),
+    unless the overrides set it themselves."""
+    folders = [f for f in os.environ.get(CONFIG_PATH, "").split(os.pathsep) if f]
+    if not folders or any(o.startswith("hydra.searchpath") for o in overrides):
+        return []
+    return ["hydra.searchpath=[" + ",".join(f"file://{Path(f).resolve()}" for f in folders) + "]"]
 
 
 def _allowed(message: str, overrides: list[str] | tuple[str, ...]) -> str:

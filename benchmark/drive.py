@@ -73,8 +73,9 @@ def main(argv: list[str] | None = None) -> int:
         kwargs = agent_kwargs(args.agent_kwargs)
         if is_import_path(args.agent):
             load_class(args.agent)  # a user's agent: importable, with its __call__
-        elif args.agent not in agents:
-            raise TownError(unknown("agent", args.agent, agents) + ", or module:Class, or path/to/file.py:Class")
+        elif args.agent not in agents and not args.checkpoint:
+            raise TownError(unknown("agent", args.agent, agents) + ", or module:Class, or path/to/file.py:Class, "
+                            "or a model of your own with --checkpoint")
         if args.agent in learned and not args.checkpoint:
             raise TownError(f"--agent {args.agent} needs --checkpoint RUN_DIR (without one: {', '.join(PRIVILEGED)})")
         if args.mode not in MODES:
@@ -88,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         get_weather(args.weather)
         profile = get_profile(args.profile)
         routes = parse_routes(args.routes, len(road_map_of(args.town).town.routes))
-        if args.agent in learned:
+        if args.agent in learned or (args.checkpoint and not is_import_path(args.agent) and args.agent not in agents):
             model, profile, cfg = load_checkpoint(args.checkpoint)
             if cfg.model.name != args.agent:
                 raise TownError(f"{args.checkpoint} holds a {cfg.model.name} model, not {args.agent}")
@@ -102,8 +103,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['route']:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
               flush=True)
 
-    if args.agent in BASELINES:
-        def make_agent(slots: int):
+    if args.agent in BASELINES or (args.checkpoint and args.agent not in agents and not is_import_path(args.agent)):
+        def make_agent(slots: int):  # a baseline, or a model of your own: the baselines' protocol
             return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
     elif args.agent == "mile":
         def make_agent(slots: int):

@@ -10,6 +10,7 @@ import yaml
 
 from benchmark import drive
 from benchmark.run import main as run_main
+from benchmark.train import __main__ as train_cli
 
 REPO = Path(__file__).parent.parent
 EXAMPLE = str(REPO / "examples" / "red_brake.py") + ":RedBrake"
@@ -51,15 +52,19 @@ def test_an_agent_that_breaks_the_protocol_exits_2_naming_what(tmp_path, capsys,
     assert code == 2 and err.count("\n") == 0 and message in err, err
 
 
-def test_a_users_agent_is_a_row_of_a_table_beside_mile(tmp_path, monkeypatch):
-    """A copy of Table 1's spec, cut to MILE, the user's agent by module name and the expert."""
+def test_a_users_agent_and_model_are_rows_of_a_table_beside_mile(tmp_path, monkeypatch):
+    """A copy of Table 1's spec, cut to MILE, the user's agent by module name, the user's model
+    (examples/tiny_cnn.py, its config on MILE_BENCH_CONFIG_PATH), trained and driven by the runner,
+    and the expert."""
     monkeypatch.setenv("MILE_BENCH_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("MILE_BENCH_CONFIG_PATH", str(REPO / "examples" / "conf"))
     monkeypatch.syspath_prepend(str(REPO))
     spec = yaml.safe_load((REPO / "ablations" / "baselines.yaml").read_text())
     steps = ["train.steps=12", "train.checkpoint_every=6", "train.log_every=6"]
     spec["variants"] = [{"name": "mile", "label": "MILE", "overrides": steps},
                         {"name": "red_brake", "label": "Red brake (user)", "agent": "examples.red_brake:RedBrake",
                          "agent_kwargs": {"cruise": 4.0}},
+                        {"name": "tiny_cnn", "label": "Tiny CNN (user)", "overrides": ["model=tiny_cnn", *steps]},
                         {"name": "expert", "label": "Expert", "agent": "expert"}]
     spec["seeds"] = [0]
     spec["eval"]["settings"] = [{"town": "Town05", "routes": [0]}]
@@ -68,8 +73,9 @@ def test_a_users_agent_is_a_row_of_a_table_beside_mile(tmp_path, monkeypatch):
     assert run_main([str(path), "--profile", "ci", "--launcher", "debug", "--results", str(tmp_path / "results"),
                      "--tables", str(tmp_path / "tables")]) == 0
     table = next((tmp_path / "tables").glob("*/ci/*.md")).read_text()
-    rows = [line for line in table.splitlines() if line.startswith("| Red brake (user)")]
-    assert len(rows) == 2  # in the table and in its per-route statistics, with its difference to MILE
+    for label in ("Red brake (user)", "Tiny CNN (user)"):
+        rows = [line for line in table.splitlines() if line.startswith(f"| {label}")]
+        assert len(rows) == 2  # in the table and in its per-route statistics, with its difference to MILE
     assert "MILE" in table and "Expert" in table
 
 
@@ -87,3 +93,19 @@ class A:
     assert drive.main(["--agent", path + ":A", "--town", "Town05", "--routes", "0", "--profile", "ci"]) == 0
     keys, no_env = seen.read_text().splitlines()[0].split(";")
     assert "vehicles" not in keys and "light" not in keys and "image" in keys and no_env == "True"
+
+
+@pytest.mark.parametrize("text, message", [
+    ("name: mine\nentry: examples.nothing:Model\n", "model mine: entry 'examples.nothing:Model': ModuleNotFoundError"),
+    ("name: mine\nentry: examples.red_brake:RedBrake\n", "needs a dataclass Config"),
+    ("name: mine\n", "unknown model 'mine'"),
+])
+def test_a_users_model_config_that_names_no_model_exits_2(tmp_path, monkeypatch, capsys, text, message):
+    (tmp_path / "conf" / "model").mkdir(parents=True)
+    (tmp_path / "conf" / "model" / "mine.yaml").write_text(text)
+    monkeypatch.setenv("MILE_BENCH_CONFIG_PATH", str(tmp_path / "conf"))
+    monkeypatch.syspath_prepend(str(REPO))
+    assert train_cli.main(["model=mine", "profile=ci", f"out={tmp_path / 'run'}"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and message in err, err
+    assert not (tmp_path / "run").exists()

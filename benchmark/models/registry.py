@@ -4,7 +4,9 @@ the network, so a spec's bad value fails before anything runs."""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
+import importlib.metadata
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -51,15 +53,43 @@ def _baseline(name: str) -> Entry:
 MODELS: dict[str, Entry] = {"mile": Entry(_mile_config, _mile), **{name: _baseline(name) for name in BASELINES}}
 
 
+def entry_of(name: str, cfg: dict) -> Entry:
+    """The package's model `name`, or a user's: the class its config's `entry: module:Class` names
+    (or an installed package's entry point of group ENTRY_POINTS), built as `Class(Class.Config, sensors)`."""
+    if name in MODELS:
+        return MODELS[name]
+    target = cfg.get("entry") or _entry_points().get(name)
+    if target is None:
+        raise ConfigError(f"unknown model {name!r}; valid: {', '.join(MODELS)}, or a model of your own whose config "
+                          "names its class (entry: module:Class; docs/agents.md)")
+    module, _, attr = str(target).partition(":")
+    try:
+        cls = getattr(importlib.import_module(module), attr)
+    except (ImportError, AttributeError, ValueError) as err:
+        raise ConfigError(f"model {name}: entry {target!r}: {type(err).__name__}: {err}") from None
+    config = getattr(cls, "Config", None)
+    if not (isinstance(config, type) and dataclasses.is_dataclass(config)):
+        raise ConfigError(f"model {name}: {target} needs a dataclass Config of its settings")
+    return Entry(lambda: config, cls)
+
+
+ENTRY_POINTS = "mile_bench.models"
+
+
+def _entry_points() -> dict[str, str]:
+    return {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINTS)}
+
+
 def model_config(model_cfg: DictConfig | dict) -> tuple[str, Any]:
     """(name, typed config); ConfigError names an unknown model, key or bad value."""
     cfg = OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig) else dict(model_cfg)
     name = cfg.pop("name")
-    if name not in MODELS:
-        raise ConfigError(f"unknown model {name!r}; valid: {', '.join(MODELS)}")
-    return name, build(MODELS[name].config(), cfg, "model")
+    entry = entry_of(name, cfg)
+    cfg.pop("entry", None)
+    return name, build(entry.config(), cfg, "model")
 
 
 def build_model(model_cfg: DictConfig | dict, sensors: SensorConfig) -> nn.Module:
-    name, cfg = model_config(model_cfg)
-    return MODELS[name].build(cfg, sensors)
+    cfg = OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig) else dict(model_cfg)
+    name, typed_cfg = model_config(cfg)
+    return entry_of(name, cfg).build(typed_cfg, sensors)

@@ -155,7 +155,6 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     from benchmark.evaluate.baseline_agents import BaselineAgent
     from benchmark.evaluate.closed_loop import drive_routes
     from benchmark.evaluate.user_agents import Slots, is_import_path
-    from benchmark.models.registry import BASELINES
     from benchmark.profiles import get_profile
 
     torch.set_num_threads(EVALUATION_THREADS)
@@ -176,7 +175,7 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
         T = int(cfg.train.sequence_length)
 
         def make_agent(slots: int):
-            if cfg.model.name in BASELINES:  # single-frame agents: no deployment modes
+            if cfg.model.name != "mile":  # the baselines and a user's models: no deployment modes
                 return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
             return MileAgent(model, profile.sensors, p["mode"], T, p["noise"], p["imagination_ratio"],
                              profile.world.policy_hz, p["seed"], p["bev_iou"], slots)

@@ -23,6 +23,7 @@ Every argument is a hydra override of benchmark/conf, for instance:
   model=mile profile=small seed=0 out=runs/mile   the model, the profile (scale), the seed
   train.steps=2000 train.batch_size=16            the training loop (benchmark/conf/train)
   model.rssm.hidden=512                           a model setting (benchmark/conf/model/<name>.yaml)
+A model of your own: its config folder on MILE_BENCH_CONFIG_PATH (examples/tiny_cnn.py shows how).
 """
 
 
