@@ -51,7 +51,7 @@ def ground_depth_logits(cfg: LiftConfig, K: np.ndarray, M: np.ndarray, rows: int
     Summed over rows, the lift keeps an object's distance only through the depth head, and a
     per-pixel head tells its row (the ground distance) only from padding effects: on 24k frames
     it stays near uniform and the BEV smears every pixel along its ray. Off by default: it did not
-    make the small model brake (README, Measured)."""
+    make the small model brake (docs/experiments.md)."""
     v = (np.arange(rows) + 0.5) * stride
     ray = np.stack([np.full(rows, K[0, 2]), v, np.ones(rows)], axis=-1) @ np.linalg.inv(K).T  # z_cam = 1
     down = ray @ M[2, :3]  # ego height change per metre of depth
