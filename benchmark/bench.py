@@ -16,6 +16,8 @@ python -m benchmark.bench train --breakdown --profile small [--model mile|cilrs|
 python -m benchmark.bench deploy [--checkpoint RUN_DIR | --profile small] [--steps 100] [--batch N]
     MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run; then
     closed-loop agent steps/s driving N routes one at a time and N at once.
+python -m benchmark.bench video [--checkpoint RUN_DIR | --profile small] [--every 1]
+    a drive's wall time with and without its video (benchmark.drive --video), alternated twice.
 python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
     one PPO iteration of the run's Roach coach on the run's profile (Roach's settings, a rollout
     of --steps transitions): rollout transitions/s, the update's seconds, the mean return.
@@ -288,25 +290,10 @@ def bench_deploy(checkpoint: str | None, profile_name: str, steps: int, sequence
     the profile's MILE with its initial weights (a forward pass costs the same)."""
     from dataclasses import replace
 
-    import torch
-
-    from benchmark.config import compose
-    from benchmark.evaluate.agents import MODES, MileAgent, load_checkpoint
+    from benchmark.evaluate.agents import MODES, MileAgent
     from benchmark.evaluate.closed_loop import drive_routes
-    from benchmark.models.registry import build_model
-    from benchmark.profiles import profile_from
 
-    if checkpoint:
-        model, profile, cfg = load_checkpoint(checkpoint)
-    else:
-        cfg = compose([f"profile={profile_name}", "model=mile"])
-        profile = profile_from(cfg)
-        from benchmark import kernels
-
-        kernels.use(profile.kernels)
-        torch.manual_seed(0)
-        model = build_model(cfg.model, profile.sensors).eval()
-    torch.set_num_threads(1)  # as an evaluation unit drives (benchmark/specs/units.py)
+    model, profile, cfg = _mile_for_bench(checkpoint, profile_name)
     env = gym.make(ENV_ID, town="Town05", weather="CloudyNoon", route=0, seed=0, sensors=profile.sensors,
                    world=profile.world)
     obs, _ = env.reset(seed=0)
@@ -337,6 +324,60 @@ def bench_deploy(checkpoint: str | None, profile_name: str, steps: int, sequence
     for slots, rate in rates.items():
         print(f"  {slots:>2} route(s) at once: {rate:7.1f} agent steps/s")
     print(f"  batched / one at a time: {rates[batch] / rates[1]:.1f}x")
+
+
+def bench_video(checkpoint: str | None, profile_name: str, route_length: float, every: int) -> None:
+    """A drive's wall time with and without its video (MILE in recurrent mode, the profile's batch,
+    Town05 routes 0-9 cut short), alternated twice in one run."""
+    import tempfile
+    from dataclasses import replace
+
+    from benchmark.evaluate.agents import MileAgent
+    from benchmark.evaluate.closed_loop import drive_routes
+    from benchmark.evaluate.video import VideoConfig
+
+    model, profile, cfg = _mile_for_bench(checkpoint, profile_name)
+    short = replace(profile, max_route_length=route_length)
+    T = int(cfg.train.sequence_length)
+    seconds = {False: [], True: []}
+    with tempfile.TemporaryDirectory(prefix="mile-bench-video-") as tmp:
+        for filmed in (False, True, False, True):
+            start = time.perf_counter()
+            out = drive_routes(lambda n: MileAgent(model, profile.sensors, "recurrent", T, slots=n, decode=filmed),
+                               "Town05", "CloudyNoon", list(range(10)), 0, short,
+                               video=VideoConfig(Path(tmp), every=every) if filmed else None)
+            seconds[filmed].append(time.perf_counter() - start)
+        size = sum(p.stat().st_size for p in Path(tmp).glob("*.mp4")) / 10 / 2
+    steps = sum(r["steps"] for r in out["routes"])
+    print(f"video benchmark, MILE {profile.name} ({checkpoint or 'initial weights'}), recurrent, batch "
+          f"{profile.eval_batch}, Town05 routes 0-9 cut to {route_length:g} m ({steps} agent steps), every "
+          f"{every} tick(s), {kernels_of(profile)}")
+    for filmed, values in seconds.items():
+        print(f"  {'with video' if filmed else 'without':>10}: {', '.join(f'{v:.1f}' for v in values)} s")
+    ratio = sum(seconds[True]) / sum(seconds[False])
+    print(f"  recording adds {100 * (ratio - 1):.0f} % to the drive's wall time; {size / 1e6:.2f} MB a clip")
+
+
+def _mile_for_bench(checkpoint: str | None, profile_name: str):
+    """(model, profile, config) of a checkpoint, or the profile's MILE with its initial weights."""
+    import torch
+
+    from benchmark import kernels
+    from benchmark.config import compose
+    from benchmark.evaluate.agents import load_checkpoint
+    from benchmark.models.registry import build_model
+    from benchmark.profiles import profile_from
+
+    if checkpoint:
+        model, profile, cfg = load_checkpoint(checkpoint)
+    else:
+        cfg = compose([f"profile={profile_name}", "model=mile"])
+        profile = profile_from(cfg)
+        kernels.use(profile.kernels)
+        torch.manual_seed(0)
+        model = build_model(cfg.model, profile.sensors).eval()
+    torch.set_num_threads(1)  # as an evaluation unit drives (benchmark/specs/units.py)
+    return model, profile, cfg
 
 
 def kernels_of(profile) -> str:
@@ -374,7 +415,7 @@ def bench_ppo(checkpoint: str, steps: int) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.bench")
-    ap.add_argument("what", choices=["sim", "traffic", "render", "collect", "train", "deploy", "ppo"])
+    ap.add_argument("what", choices=["sim", "traffic", "render", "collect", "train", "deploy", "video", "ppo"])
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--sequence-length", type=int, default=12)
     ap.add_argument("--frames", type=int, default=None)
@@ -389,7 +430,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="train: time and FLOPs of each part of an iteration, and the share of a matmul's rate")
     ap.add_argument("--model", default="mile", help="train --breakdown: the model (mile or a baseline)")
     ap.add_argument("--batch", type=int, default=None, help="deploy: routes at once (default: the profile's eval.batch)")
-    ap.add_argument("--route-length", type=float, default=100.0, help="deploy: routes cut to this length (m)")
+    ap.add_argument("--route-length", type=float, default=100.0, help="deploy, video: routes cut to this length (m)")
+    ap.add_argument("--every", type=int, default=1, help="video: record every n-th tick")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
     if args.what == "render":
@@ -401,6 +443,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.what == "deploy":
         bench_deploy(args.checkpoint, args.profile, args.steps or 100, args.sequence_length, args.batch,
                      args.route_length)
+        return 0
+    if args.what == "video":
+        bench_video(args.checkpoint, args.profile, args.route_length, args.every)
         return 0
     if args.what == "ppo":
         bench_ppo(args.checkpoint, args.steps or 2048)

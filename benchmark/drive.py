@@ -13,6 +13,7 @@ collision, the other actor's bearing; the printout splits the vehicle collisions
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import os
 import sys
@@ -22,6 +23,7 @@ from benchmark.cli import add_profile, add_town, add_weather
 from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
 from benchmark.evaluate.closed_loop import drive_routes
+from benchmark.evaluate.video import ROUTES as VIDEO_ROUTES, VideoConfig
 from benchmark.evaluate.user_agents import AgentError, Slots, is_import_path, load_class
 from benchmark.metrics import collision_sides
 from benchmark.models.registry import BASELINES
@@ -66,6 +68,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--imagination-ratio", type=float, default=0.0)
     ap.add_argument("--noise", type=float, default=0.5, help="state noise of recurrent_noise")
     ap.add_argument("--bev-iou", action="store_true", help="also decode the BEV each tick and report its IoU")
+    ap.add_argument("--video", default=None, metavar="DIR",
+                    help="write one MP4 per route here: camera, BEV labels, MILE's decoded BEV, infractions "
+                         "(needs the video extra: pip install -e '.[video]')")
+    ap.add_argument("--video-routes", default="all", help="all, or failed: keep the clips of routes that did not "
+                    "complete or had an infraction")
+    ap.add_argument("--video-every", type=int, default=1, help="record every n-th tick (default 1: 5 frames/s)")
     ap.add_argument("--batch", type=int, default=None,
                     help="routes driven at once, one forward pass per tick for all (default: the profile's eval.batch)")
     args = ap.parse_args(argv)
@@ -86,6 +94,7 @@ def main(argv: list[str] | None = None) -> int:
             raise TownError(f"--imagination-ratio {args.imagination_ratio}: expected a share in [0, 1)")
         if args.json:
             check_output(args.json)
+        video = video_config(args.video, args.video_routes, args.video_every) if args.video else None
         get_weather(args.weather)
         profile = get_profile(args.profile)
         routes = parse_routes(args.routes, len(road_map_of(args.town).town.routes))
@@ -109,7 +118,8 @@ def main(argv: list[str] | None = None) -> int:
     elif args.agent == "mile":
         def make_agent(slots: int):
             return MileAgent(model, profile.sensors, args.mode, int(cfg.train.sequence_length), args.noise,
-                             args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou, slots)
+                             args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou, slots,
+                             decode=video is not None)
     elif is_import_path(args.agent):
         def make_agent(slots: int):
             return Slots(args.agent, profile.sensors, profile.world.policy_hz, kwargs, slots)
@@ -117,7 +127,7 @@ def main(argv: list[str] | None = None) -> int:
         def make_agent(slots: int):
             return Privileged(args.agent, slots)
     try:
-        out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch)
+        out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch, video)
     except AgentError as err:  # a user's agent broke the protocol while driving
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -136,9 +146,27 @@ def main(argv: list[str] | None = None) -> int:
     out["settings"] = {"agent": args.agent, "town": args.town, "weather": args.weather, "routes": routes,
                        "profile": profile.name, "seed": args.seed, "checkpoint": args.checkpoint, "mode": args.mode,
                        "imagination_ratio": args.imagination_ratio}
+    if video is not None:
+        clips = [r["video"] for r in out["routes"] if r.get("video")]
+        print(f"videos: {len(clips)} clip(s) in {args.video}" + (f" ({args.video_routes} routes)" if clips else ""))
     if args.json:
         write_atomic(Path(args.json), json.dumps(out, indent=1, default=float))
     return 0
+
+
+def video_config(folder: str, routes: str, every: int) -> VideoConfig:
+    """The videos' settings, checked (and their folder made) before anything drives."""
+    if routes not in VIDEO_ROUTES:
+        raise TownError(unknown("--video-routes", routes, list(VIDEO_ROUTES)))
+    if every < 1:
+        raise TownError(f"--video-every {every}: record every n-th tick, n at least 1")
+    path = Path(folder)
+    if path.exists() and not path.is_dir():
+        raise TownError(f"--video {folder}: a file, not a folder")
+    if importlib.util.find_spec("imageio") is None or importlib.util.find_spec("imageio_ffmpeg") is None:
+        raise TownError("--video needs the video extra: pip install -e '.[video]' (imageio, imageio-ffmpeg)")
+    path.mkdir(parents=True, exist_ok=True)
+    return VideoConfig(path, routes, every)
 
 
 def agent_kwargs(text: str) -> dict:

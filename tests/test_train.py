@@ -132,6 +132,28 @@ def test_a_route_drives_the_same_alone_and_in_a_batch(uninterrupted, mode):
     assert untimed[0] == untimed[1] and alone["steps"] > 0 and [r["route"] for r in together] == ["r0", "r1", "r2"]
 
 
+def test_a_mile_video_adds_the_decoded_bev_and_drives_as_without_one(uninterrupted, tmp_path):
+    import imageio.v3 as iio
+
+    from benchmark.evaluate.video import PANEL, VideoConfig
+
+    model, profile, _ = load_checkpoint(uninterrupted)
+
+    def make_agent(decode):
+        return lambda slots: MileAgent(model, profile.sensors, "recurrent", 4, slots=slots, decode=decode)
+
+    plain = drive_route(make_agent(False), "Town05", "WetSunset", 0, 0, profile)
+    filmed = drive_routes(make_agent(True), "Town05", "WetSunset", [0], 0, profile,
+                          video=VideoConfig(tmp_path, every=2))["routes"][0]
+    frames = iio.imread(filmed["video"], index=None)
+    assert frames.shape[0] == (filmed["steps"] + 1) // 2
+    h, w = profile.sensors.camera.shape
+    panels = round(w * PANEL / h) + 2 * PANEL  # camera, BEV labels, decoded BEV
+    assert frames.shape[2] == panels + (-panels) % 16
+    assert {k: v for k, v in plain.items() if k not in ("wall_seconds", "inference_hz")} == \
+        {k: v for k, v in filmed.items() if k not in ("wall_seconds", "inference_hz", "video")}
+
+
 def test_reset_equals_recurrent_while_the_buffer_holds_everything(uninterrupted):
     """Before T frames have passed, re-running from a zero state is the recurrent state."""
     import gymnasium as gym

@@ -92,8 +92,9 @@ class MileAgent:
 
     def __init__(self, model, sensors: SensorConfig, mode: str = "recurrent", sequence_length: int = 12,
                  noise: float = 0.5, imagination_ratio: float = 0.0, policy_hz: int = 5, seed: int = 0,
-                 bev_iou: bool = False, slots: int = 1) -> None:
-        """`bev_iou` also decodes the BEV every tick and scores it against the labels (slower)."""
+                 bev_iou: bool = False, slots: int = 1, decode: bool = False) -> None:
+        """`bev_iou` also decodes the BEV every tick and scores it against the labels (slower);
+        `decode` decodes it only, keeping each slot's last one in `decoded` (for a video)."""
         if mode not in MODES:
             raise ValueError(f"unknown deployment mode {mode!r}; valid: {', '.join(MODES)}")
         self.model, self.mode, self.slots = model, mode, slots
@@ -104,7 +105,9 @@ class MileAgent:
         window = int(round(IMAGINATION_WINDOW * policy_hz))
         self.imagine_steps = int(round(imagination_ratio * window))
         self.window = window
-        self.bev_iou = bev_iou
+        self.bev_iou, self.decode = bev_iou, decode or bev_iou
+        self.decoded: list[np.ndarray | None] = [None] * slots  # (S, S) class map of the last tick
+        self.imagining = [False] * slots  # the last tick imagined
         shape = sensors.camera.shape
         r = sensors.route.size
         self.blank = {"image": torch.zeros(1, *shape, 3, dtype=torch.uint8).permute(0, 3, 1, 2),
@@ -160,6 +163,9 @@ class MileAgent:
             self.tick[k] += 1
             self.seconds[k].append(seconds)
             actions[k] = action[k].numpy()
+            self.imagining[k] = imagine[k] and self.tick[k] > 1
+            if self.decode:
+                self.decoded[k] = out["bev"]["segmentation"][-1][k].argmax(0).numpy().astype(np.uint8)
             if self.bev_iou and "bev" in observations[k]:
                 self._score(out["bev"]["segmentation"][-1][k], observations[k]["bev"], k)
         return actions
@@ -186,7 +192,7 @@ class MileAgent:
                 self.r = torch.where(keep.view(-1, 1), self.r, r)
             for k, o in enumerate(observe):
                 self.observed[k] = self.observed[k] or o
-        return self.model.heads(self.x, self.r, decode=self.bev_iou)
+        return self.model.heads(self.x, self.r, decode=self.decode)
 
     def _step(self, frames: list[dict], imagine: list[bool], live: list[int]) -> dict:
         """Recurrent modes: one observe (or imagine) step of every slot from its carried state."""
@@ -213,7 +219,7 @@ class MileAgent:
             for k in range(self.slots):
                 self.observed[k] = self.observed[k] or (k in live and not imagining[k])
         self.h, self.s = h, s
-        return model.heads(model.latent(h, s), self.r, decode=self.bev_iou)
+        return model.heads(model.latent(h, s), self.r, decode=self.decode)
 
     def _reset_mode(self, frames: list[dict], imagine: list[bool], live: list[int]) -> dict:
         """Reset state: per slot, a fresh zero state observes the buffered frames and the last one
@@ -236,7 +242,7 @@ class MileAgent:
                     h, s, _, _ = model.rssm.observe_step(h, s, before, x, sample=False)
                 self.observed[k] = True
             self.h[k:k + 1], self.s[k:k + 1] = h, s
-            outs[k] = model.heads(model.latent(h, s), self.r[k:k + 1], decode=self.bev_iou)
+            outs[k] = model.heads(model.latent(h, s), self.r[k:k + 1], decode=self.decode)
         return _gather(outs, self.slots)
 
     def _score(self, logits: torch.Tensor, labels: np.ndarray, slot: int) -> None:

@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 import gymnasium as gym
 
 from benchmark import ENV_ID, metrics
+from benchmark.evaluate.video import RouteVideo, VideoConfig
 from benchmark.profiles import Profile
 
 
@@ -29,13 +31,16 @@ class _Drive:
     obs: dict
     start: float
     steps: int = 0
+    video: RouteVideo | None = None
 
 
 def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, routes: list[int], seed: int,
-                 profile: Profile, progress: Callable[[dict], None] | None = None, batch: int | None = None) -> dict:
+                 profile: Profile, progress: Callable[[dict], None] | None = None, batch: int | None = None,
+                 video: VideoConfig | None = None) -> dict:
     """Drive every route to its end, `batch` at once (default: the profile's eval.batch);
     `make_agent(slots)` builds the agent. Returns the aggregate and the per-route results (the
-    order of `routes`); `progress` gets each route's result in that order."""
+    order of `routes`); `progress` gets each route's result in that order. With `video`, each
+    route's clip goes to video.folder (benchmark/evaluate/video.py) and its result names it."""
     slots = batch or profile.eval_batch
     agent = make_agent(slots)
     pending, driving = list(enumerate(routes)), [None] * slots
@@ -50,18 +55,29 @@ def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, rout
                 obs, _ = env.reset(seed=seed)
                 agent.reset(k)
                 driving[k] = _Drive(position, route, env, obs, time.perf_counter())
+                if video is not None:
+                    name = f"{Path(town).stem}_{weather}_seed{seed}_route{route}.mp4"
+                    driving[k].video = RouteVideo(video, Path(video.folder) / name, env.unwrapped.road_map,
+                                                  profile.sensors.camera, profile.sensors.bev)
         actions = agent.act([d.obs if d else None for d in driving], [d.env.unwrapped if d else None for d in driving])
         for k, d in enumerate(driving):
             if d is None:
                 continue
             d.obs, _, terminated, truncated, info = d.env.step(actions[k])
             d.steps += 1
+            if d.video is not None:
+                decoded = getattr(agent, "decoded", None)
+                d.video.add(d.env.unwrapped, d.obs, actions[k], info, decoded[k] if decoded else None,
+                            bool(getattr(agent, "imagining", [False] * slots)[k]))
             if terminated or truncated:
                 result = info["route"]
                 result.update(town=town, weather=weather, seed=seed, steps=d.steps,
                               wall_seconds=round(time.perf_counter() - d.start, 3))
                 if hasattr(agent, "summary"):
                     result.update(agent.summary(k))
+                if d.video is not None:
+                    kept = d.video.close(result)
+                    result["video"] = str(kept) if kept else None
                 done[d.position] = result
                 driving[k] = None
         while progress and shown < len(routes) and shown in done:
