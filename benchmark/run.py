@@ -54,6 +54,8 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--rerun-failed", action="store_true", help="rerun units whose last run failed")
     ap.add_argument("--max-parallel", type=int, default=usable_cores(), help="jobs at once (default: the cores this process may use)")
     ap.add_argument("--partial", action="store_true", help="render even if some seeds or settings are missing")
+    ap.add_argument("--video", default=None, metavar="DIR",
+                    help="film the failed routes of each evaluation that runs (one folder per unit; the video extra)")
     ap.add_argument("--verify", action="store_true",
                     help="rerun every unit from scratch in temporary folders and compare its metrics with the records")
     return ap
@@ -89,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
 
     results = Path(args.results) / spec.spec / args.profile
     cache = Path(args.cache) if args.cache else cache_dir()
-    ctx = Context(str(results), str(cache), spec.spec, spec.version, args.profile, args.force)
+    ctx = Context(str(results), str(cache), spec.spec, spec.version, args.profile, args.force,
+                  str(Path(args.video).resolve()) if args.video else None)
     profile_cfg = compose([f"profile={args.profile}"])
     costs = CostModel.from_records(Path(args.results), args.profile, dict(profile_cfg.cost), profile_cfg.train.steps)
     cores = usable_cores() if launcher.name == "local" else None

@@ -71,7 +71,9 @@ def test_a_users_agent_and_model_are_rows_of_a_table_beside_mile(tmp_path, monke
     path = tmp_path / "mine.yaml"
     path.write_text(yaml.safe_dump(spec))
     assert run_main([str(path), "--profile", "ci", "--launcher", "debug", "--results", str(tmp_path / "results"),
-                     "--tables", str(tmp_path / "tables")]) == 0
+                     "--tables", str(tmp_path / "tables"), "--video", str(tmp_path / "videos")]) == 0
+    clips = list((tmp_path / "videos").rglob("*.mp4"))  # the failed routes of the units that ran
+    assert clips and all(c.parent.parent == tmp_path / "videos" for c in clips)
     table = next((tmp_path / "tables").glob("*/ci/*.md")).read_text()
     for label in ("Red brake (user)", "Tiny CNN (user)"):
         rows = [line for line in table.splitlines() if line.startswith(f"| {label}")]

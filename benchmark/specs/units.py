@@ -35,6 +35,7 @@ class Context:
     spec_version: int
     profile: str
     force: bool = False
+    video: str | None = None  # a folder: each evaluation that runs films its failed routes there
 
     def record_path(self, unit: Unit) -> Path:
         return Path(self.results) / f"{unit.id}.json"
@@ -178,11 +179,18 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
             if cfg.model.name != "mile":  # the baselines and a user's models: no deployment modes
                 return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
             return MileAgent(model, profile.sensors, p["mode"], T, p["noise"], p["imagination_ratio"],
-                             profile.world.policy_hz, p["seed"], p["bev_iou"], slots)
+                             profile.world.policy_hz, p["seed"], p["bev_iou"], slots, decode=ctx.video is not None)
+    video = None
+    if ctx.video is not None:  # off by default; the clips change no metric
+        from benchmark.evaluate.video import VideoConfig
+
+        folder = Path(ctx.video) / unit.name.replace(" ", "_").replace("=", "")
+        folder.mkdir(parents=True, exist_ok=True)
+        video = VideoConfig(folder, routes="failed")
     routes = []
     for setting in p["settings"]:
         routes += drive_routes(make_agent, setting["town"], p["weather"], setting["routes"], p["seed"], profile,
-                               batch=p.get("batch", 1))["routes"]
+                               batch=p.get("batch", 1), video=video)["routes"]
     return {"metrics": route_metrics(routes), "routes": [_brief(r) for r in routes], **extra}
 
 
