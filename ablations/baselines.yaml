@@ -1,5 +1,5 @@
 # Table 1: MILE against the published agents, each rebuilt by its mechanism and trained on the
-# same expert data (issue 6), in the new town (Town05) and the new weathers.
+# same expert data (docs/baselines.md), in the new town (Town05) and the new weathers.
 spec: baselines
 version: 1
 reproduces: Table 1

@@ -185,3 +185,13 @@ def test_two_runners_on_one_results_folder_run_a_unit_once(tmp_path):
     assert a["status"] == "done" and a == b  # the same record: the second runner did not run it again
     record = json.loads(ctx.record_path(unit).read_text())
     assert record["finished_at"] == a["finished_at"] and record["metrics"]["driving_score"] > 0
+
+
+def test_loading_a_spec_and_rendering_tables_import_no_torch():
+    """A spec is checked, and a table rendered, on a machine without torch's start-up cost."""
+    import subprocess
+    import sys
+
+    code = ("import sys, benchmark.specs.schema, benchmark.specs.plan, benchmark.report.render, "
+            "benchmark.report.frame; assert 'torch' not in sys.modules, 'torch was imported'")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).returncode == 0

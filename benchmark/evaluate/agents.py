@@ -22,12 +22,12 @@ import torch
 from omegaconf import OmegaConf
 
 from benchmark import kernels
+from benchmark.evaluate.modes import MODES
 from benchmark.models.registry import build_model
 from benchmark.profiles import profile_from
 from benchmark.sensors.suite import SensorConfig
 from benchmark.sim.expert import AGENTS as PRIVILEGED
 
-MODES = ("reset", "recurrent", "recurrent_noise")
 IMAGINATION_WINDOW = 2.0  # seconds
 
 

@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 
 from benchmark.config import ConfigError, build
-from benchmark.evaluate.agents import MODES
+from benchmark.evaluate.modes import MODES
 from benchmark.evaluate.user_agents import AgentError, is_import_path, load_class
 from benchmark.sim.expert import AGENTS as PRIVILEGED
 from benchmark.sim.town import TownError, unknown
