@@ -66,16 +66,26 @@ def town_picture(road_map, size: int = 900, margin: float = 20.0) -> Image.Image
     return image
 
 
-def lidar_picture(points: np.ndarray, cfg: LidarConfig, scale: int = 8) -> Image.Image:
-    """Top view of the points, brighter with height, on black."""
-    size = cfg.size * scale
+def lidar_picture(points: np.ndarray, cfg: LidarConfig, px_per_m: int = 8) -> Image.Image:
+    """Top view of every point within the lidar's range, brighter with height, on black, and the
+    outline of the histogram grid that the models read (it ends `size x resolution - behind`
+    metres ahead: cars beyond it are in the points, not in the grid)."""
+    extent = 2 * cfg.range
+    size = int(extent * px_per_m)
     image = np.zeros((size, size, 3), np.uint8)
-    px = np.floor(to_pixels(points[:, :2], cfg.size, cfg.resolution, cfg.behind) * scale).astype(int)
+    px = np.floor(to_pixels(points[:, :2], size, 1.0 / px_per_m, cfg.range)).astype(int)
     inside = (px[:, 0] >= 0) & (px[:, 0] < size) & (px[:, 1] >= 0) & (px[:, 1] < size)
     level = np.clip(points[inside, 2] / 2.0, 0, 1)
     colour = np.stack([80 + 175 * level, 200 - 100 * level, 255 - 200 * level], axis=1).astype(np.uint8)
-    image[px[inside, 1], px[inside, 0]] = colour
-    return Image.fromarray(image)
+    for dy in (0, 1):  # 2 x 2 pixels a point
+        for dx in (0, 1):
+            image[np.minimum(px[inside, 1] + dy, size - 1), np.minimum(px[inside, 0] + dx, size - 1)] = colour
+    picture = Image.fromarray(image)
+    half = cfg.size * cfg.resolution / 2
+    corners = np.array([[cfg.size * cfg.resolution - cfg.behind, half], [-cfg.behind, -half]])
+    (x0, y0), (x1, y1) = to_pixels(corners, size, 1.0 / px_per_m, cfg.range)
+    ImageDraw.Draw(picture).rectangle([x0, y0, x1, y1], outline=(90, 90, 90))
+    return picture
 
 
 def main(argv: list[str] | None = None) -> int:
