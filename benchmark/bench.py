@@ -48,6 +48,7 @@ from benchmark.kernels import KERNELS  # noqa: E402
 from benchmark.profiles import get_profile  # noqa: E402
 from benchmark import ENV_ID  # noqa: E402
 from benchmark.sim.expert import Expert  # noqa: E402
+from benchmark.cli import add_profile  # noqa: E402
 
 
 def bench_ours(profile_name: str, steps: int, town: str = "Town05") -> tuple[float, float]:
@@ -420,7 +421,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--sequence-length", type=int, default=12)
     ap.add_argument("--frames", type=int, default=None)
     ap.add_argument("--episodes", type=int, default=8)
-    ap.add_argument("--profile", default="small")
+    add_profile(ap)
     ap.add_argument("--steps", type=int, default=None, help="default: sim 400, train 20, deploy 100")
     ap.add_argument("--seeds", default="0,1,2")
     ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")

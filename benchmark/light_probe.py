@@ -36,6 +36,7 @@ from benchmark.profiles import get_profile  # noqa: E402
 from benchmark.sensors.bev import GREEN_LIGHT, RED_LIGHT, YELLOW_LIGHT  # noqa: E402
 from benchmark.sensors.frames import grid_centres  # noqa: E402
 from benchmark.train.loop import sequence_length, split_shards  # noqa: E402
+from benchmark.cli import add_profile  # noqa: E402
 
 STRIP = (1.0, 32.0, 2.4)  # metres ahead (from, to) and to either side: the ego's lane
 BINS = ((0, 6), (6, 12), (12, 20), (20, 32))
@@ -160,7 +161,7 @@ def print_policy(readout: dict[str, np.ndarray], red: np.ndarray, metres: np.nda
 
 def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="python -m benchmark.light_probe", description=__doc__.split("\n")[0])
-    parser.add_argument("--profile", default="small")
+    add_profile(parser)
     parser.add_argument("--steps", type=int, default=1500, help="the camera probe's training steps")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--checkpoint", help="a MILE run folder of benchmark.train: probe its latent state instead")

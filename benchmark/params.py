@@ -9,6 +9,7 @@ import sys
 from benchmark.config import ConfigError, compose
 from benchmark.models.registry import build_model
 from benchmark.profiles import profile_from
+from benchmark.cli import add_profile
 
 # Paper Table 9, millions of parameters.
 PAPER_TABLE_9 = {"encoder": 34.9, "posterior": 3.9, "prior": 2.1, "gru_cell": 6.9, "bev_decoder": 34.2, "policy": 5.9}
@@ -27,7 +28,7 @@ def component_counts(model) -> dict[str, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.params", description=__doc__.splitlines()[0])
-    ap.add_argument("--profile", default="paper")
+    add_profile(ap, "paper")
     ap.add_argument("overrides", nargs="*", help="hydra overrides, e.g. model.rssm.hidden=512")
     args = ap.parse_args(argv)
     try:
