@@ -16,7 +16,7 @@ python -m benchmark.bench train --breakdown --profile small [--model mile|cilrs|
 python -m benchmark.bench deploy [--checkpoint RUN_DIR | --profile small] [--steps 100] [--batch N]
     MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run; then
     closed-loop agent steps/s driving N routes one at a time and N at once.
-python -m benchmark.bench video [--checkpoint RUN_DIR | --profile small] [--every 1]
+python -m benchmark.bench video [--checkpoint RUN_DIR | --profile small] [--every 2]
     a drive's wall time with and without its video (benchmark.drive --video), alternated twice.
 python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
     one PPO iteration of the run's Roach coach on the run's profile (Roach's settings, a rollout
@@ -344,7 +344,7 @@ def bench_video(checkpoint: str | None, profile_name: str, route_length: float, 
     with tempfile.TemporaryDirectory(prefix="mile-bench-video-") as tmp:
         for filmed in (False, True, False, True):
             start = time.perf_counter()
-            out = drive_routes(lambda n: MileAgent(model, profile.sensors, "recurrent", T, slots=n, decode=filmed),
+            out = drive_routes(lambda n: MileAgent(model, profile.sensors, "recurrent", T, slots=n, decode=every if filmed else 0),
                                "Town05", "CloudyNoon", list(range(10)), 0, short,
                                video=VideoConfig(Path(tmp), every=every) if filmed else None)
             seconds[filmed].append(time.perf_counter() - start)
@@ -432,7 +432,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--model", default="mile", help="train --breakdown: the model (mile or a baseline)")
     ap.add_argument("--batch", type=int, default=None, help="deploy: routes at once (default: the profile's eval.batch)")
     ap.add_argument("--route-length", type=float, default=100.0, help="deploy, video: routes cut to this length (m)")
-    ap.add_argument("--every", type=int, default=1, help="video: record every n-th tick")
+    ap.add_argument("--every", type=int, default=2, help="video: record every n-th tick (as drive --video-every)")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
     if args.what == "render":

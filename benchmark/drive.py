@@ -73,7 +73,7 @@ def main(argv: list[str] | None = None) -> int:
                          "(needs the video extra: pip install -e '.[video]')")
     ap.add_argument("--video-routes", default="all", help="all, or failed: keep the clips of routes that did not "
                     "complete or had an infraction")
-    ap.add_argument("--video-every", type=int, default=1, help="record every n-th tick (default 1: 5 frames/s)")
+    ap.add_argument("--video-every", type=int, default=2, help="record every n-th tick (default 2: 2.5 frames/s)")
     ap.add_argument("--batch", type=int, default=None,
                     help="routes driven at once, one forward pass per tick for all (default: the profile's eval.batch)")
     args = ap.parse_args(argv)
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
         def make_agent(slots: int):
             return MileAgent(model, profile.sensors, args.mode, int(cfg.train.sequence_length), args.noise,
                              args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou, slots,
-                             decode=video is not None)
+                             decode=video.every if video else 0)
     elif is_import_path(args.agent):
         def make_agent(slots: int):
             return Slots(args.agent, profile.sensors, profile.world.policy_hz, kwargs, slots)

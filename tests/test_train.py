@@ -142,8 +142,8 @@ def test_a_mile_video_adds_the_decoded_bev_and_drives_as_without_one(uninterrupt
     def make_agent(decode):
         return lambda slots: MileAgent(model, profile.sensors, "recurrent", 4, slots=slots, decode=decode)
 
-    plain = drive_route(make_agent(False), "Town05", "WetSunset", 0, 0, profile)
-    filmed = drive_routes(make_agent(True), "Town05", "WetSunset", [0], 0, profile,
+    plain = drive_route(make_agent(0), "Town05", "WetSunset", 0, 0, profile)
+    filmed = drive_routes(make_agent(2), "Town05", "WetSunset", [0], 0, profile,
                           video=VideoConfig(tmp_path, every=2))["routes"][0]
     frames = iio.imread(filmed["video"], index=None)
     assert frames.shape[0] == (filmed["steps"] + 1) // 2

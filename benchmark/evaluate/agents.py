@@ -92,9 +92,10 @@ class MileAgent:
 
     def __init__(self, model, sensors: SensorConfig, mode: str = "recurrent", sequence_length: int = 12,
                  noise: float = 0.5, imagination_ratio: float = 0.0, policy_hz: int = 5, seed: int = 0,
-                 bev_iou: bool = False, slots: int = 1, decode: bool = False) -> None:
+                 bev_iou: bool = False, slots: int = 1, decode: int = 0) -> None:
         """`bev_iou` also decodes the BEV every tick and scores it against the labels (slower);
-        `decode` decodes it only, keeping each slot's last one in `decoded` (for a video)."""
+        `decode` n > 0 decodes it every n-th tick of a route only, keeping each slot's last one in
+        `decoded` (for a video that records every n-th tick)."""
         if mode not in MODES:
             raise ValueError(f"unknown deployment mode {mode!r}; valid: {', '.join(MODES)}")
         self.model, self.mode, self.slots = model, mode, slots
@@ -105,7 +106,8 @@ class MileAgent:
         window = int(round(IMAGINATION_WINDOW * policy_hz))
         self.imagine_steps = int(round(imagination_ratio * window))
         self.window = window
-        self.bev_iou, self.decode = bev_iou, decode or bev_iou
+        self.bev_iou, self.decode_every = bev_iou, 1 if bev_iou else int(decode)
+        self.decode = False  # this tick's: decode_every divides a live slot's tick
         self.decoded: list[np.ndarray | None] = [None] * slots  # (S, S) class map of the last tick
         self.imagining = [False] * slots  # the last tick imagined
         shape = sensors.camera.shape
@@ -146,6 +148,7 @@ class MileAgent:
         """One tick of every slot; None marks an idle slot (its action is None)."""
         start = time.perf_counter()
         live = [k for k, o in enumerate(observations) if o is not None]
+        self.decode = self.decode_every > 0 and any(self.tick[k] % self.decode_every == 0 for k in live)
         frames = [self._frame(o) for o in observations]
         imagine = [o is not None and self.imagine_steps > 0 and self.tick[k] % self.window >= self.window - self.imagine_steps
                    for k, o in enumerate(observations)]
@@ -159,12 +162,13 @@ class MileAgent:
         actions: list[np.ndarray | None] = [None] * self.slots
         seconds = (time.perf_counter() - start) / max(len(live), 1)
         for k in live:
+            t = self.tick[k]
             self.previous[k] = action[k]
             self.tick[k] += 1
             self.seconds[k].append(seconds)
             actions[k] = action[k].numpy()
-            self.imagining[k] = imagine[k] and self.tick[k] > 1
-            if self.decode:
+            self.imagining[k] = imagine[k] and t > 0
+            if self.decode and t % self.decode_every == 0:
                 self.decoded[k] = out["bev"]["segmentation"][-1][k].argmax(0).numpy().astype(np.uint8)
             if self.bev_iou and "bev" in observations[k]:
                 self._score(out["bev"]["segmentation"][-1][k], observations[k]["bev"], k)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
+from PIL import Image, ImageDraw, ImageFont
 
 from benchmark.sensors.bev import BevConfig, BevRenderer, colourise
 from benchmark.sensors.camera import CameraConfig, CameraRenderer
@@ -22,8 +22,9 @@ from benchmark.sensors.frames import to_pixels, world_to_ego
 
 ROUTES = ("all", "failed")
 FLASH_TICKS = 5  # an infraction's name stays on screen one second at 5 Hz
-PANEL = 224  # px, the height of every panel (a multiple of 16, as the H.264 encoder wants)
+PANEL = 160  # px, the height of every panel (a multiple of 16, as the H.264 encoder wants)
 BAR = 32  # px, the text line under the panels
+FONT = ImageFont.load_default_imagefont()  # PIL's bitmap font: a tenth of the cost of its TrueType default
 RED = (220, 30, 30)
 
 
@@ -31,8 +32,8 @@ RED = (220, 30, 30)
 class VideoConfig:
     folder: Path
     routes: str = "all"  # all | failed: only routes that did not complete or had an infraction
-    every: int = 1  # record every n-th tick
-    fps: int = 5  # the agent's tick rate: real time at every = 1
+    every: int = 2  # record every n-th tick (2: 2.5 frames/s of the 5 Hz drive)
+    fps: int = 5  # played at the agent's tick rate: real time at every = 1, twice as fast at 2
 
     def __post_init__(self) -> None:
         if self.routes not in ROUTES:
@@ -48,7 +49,7 @@ def writer_for(path: Path, fps: int):
     except ImportError as err:
         raise ImportError("videos need the video extra: pip install -e '.[video]' (imageio, imageio-ffmpeg)") from err
     return imageio.get_writer(str(path), fps=fps, codec="libx264", quality=6, macro_block_size=16,
-                              ffmpeg_log_level="error")
+                              ffmpeg_log_level="error", ffmpeg_params=["-preset", "ultrafast"])
 
 
 class RouteVideo:
@@ -89,11 +90,11 @@ class RouteVideo:
         text = (f"acc {action[0]:+.2f}  steer {action[1]:+.2f}  speed {world.ego.speed:4.1f} m/s  "
                 f"light ahead {'red/stop at %.0f m' % light if light is not None else 'none'}  DS {ds:5.1f}  "
                 f"t {world.time:5.1f} s")
-        draw.text((6, PANEL + 9), text, fill=(235, 235, 235))
+        draw.text((6, PANEL + 10), text, fill=(235, 235, 235), font=FONT)
         if self.flash:
             names = ", ".join(dict.fromkeys(name for name, _ in self.flash))
             draw.rectangle([0, 0, width - 1, 22], fill=RED)
-            draw.text((6, 5), names.upper().replace("_", " "), fill=(255, 255, 255))
+            draw.text((6, 6), names.upper().replace("_", " "), fill=(255, 255, 255), font=FONT)
         return np.asarray(canvas)
 
     def _labels(self, env) -> np.ndarray:
@@ -125,5 +126,5 @@ def _fit(image: np.ndarray, square: bool = False, label: str | None = None) -> n
     size = (PANEL, PANEL) if square else (max(16, round(w * PANEL / h)), PANEL)
     picture = Image.fromarray(image).resize(size, Image.NEAREST if square else Image.BILINEAR)
     if label:
-        ImageDraw.Draw(picture).text((4, PANEL - 14), label, fill=(0, 0, 0))
+        ImageDraw.Draw(picture).text((4, PANEL - 14), label, fill=(0, 0, 0), font=FONT)
     return np.asarray(picture)

@@ -179,7 +179,7 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
             if cfg.model.name != "mile":  # the baselines and a user's models: no deployment modes
                 return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
             return MileAgent(model, profile.sensors, p["mode"], T, p["noise"], p["imagination_ratio"],
-                             profile.world.policy_hz, p["seed"], p["bev_iou"], slots, decode=ctx.video is not None)
+                             profile.world.policy_hz, p["seed"], p["bev_iou"], slots, decode=video.every if video else 0)
     video = None
     if ctx.video is not None:  # off by default; the clips change no metric
         from benchmark.evaluate.video import VideoConfig
