@@ -16,7 +16,7 @@ python -m benchmark.bench train --breakdown --profile small [--model mile|cilrs|
 python -m benchmark.bench deploy [--checkpoint RUN_DIR | --profile small] [--steps 100] [--batch N]
     MILE inference frequency (Hz) in each deployment mode, on the same drive, in one run; then
     closed-loop agent steps/s driving N routes one at a time and N at once.
-python -m benchmark.bench video [--checkpoint RUN_DIR | --profile small] [--every 2]
+python -m benchmark.bench video [--checkpoint RUN_DIR | --profile small] [--every 3]
     a drive's wall time with and without its video (benchmark.drive --video), alternated twice.
 python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
     one PPO iteration of the run's Roach coach on the run's profile (Roach's settings, a rollout
@@ -432,7 +432,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--model", default="mile", help="train --breakdown: the model (mile or a baseline)")
     ap.add_argument("--batch", type=int, default=None, help="deploy: routes at once (default: the profile's eval.batch)")
     ap.add_argument("--route-length", type=float, default=100.0, help="deploy, video: routes cut to this length (m)")
-    ap.add_argument("--every", type=int, default=2, help="video: record every n-th tick (as drive --video-every)")
+    ap.add_argument("--every", type=int, default=3, help="video: record every n-th tick (as drive --video-every)")
     args = ap.parse_args(argv)
     warnings.filterwarnings("ignore")
     if args.what == "render":

@@ -73,7 +73,8 @@ def main(argv: list[str] | None = None) -> int:
                          "(needs the video extra: pip install -e '.[video]')")
     ap.add_argument("--video-routes", default="all", help="all, or failed: keep the clips of routes that did not "
                     "complete or had an infraction")
-    ap.add_argument("--video-every", type=int, default=2, help="record every n-th tick (default 2: 2.5 frames/s)")
+    ap.add_argument("--video-every", type=int, default=3, help="record every n-th tick (default 3: 1.7 frames/s, "
+                    "played in real time)")
     ap.add_argument("--batch", type=int, default=None,
                     help="routes driven at once, one forward pass per tick for all (default: the profile's eval.batch)")
     args = ap.parse_args(argv)

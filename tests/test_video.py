@@ -23,12 +23,12 @@ def test_a_lane_keeper_drive_is_recorded_with_its_red_light_marked(tmp_path):
     clip = tmp_path / "videos" / "Town05_CloudyNoon_seed0_route0.mp4"
     assert route["video"] == str(clip) and clip.stat().st_size < 5e6
     frames = iio.imread(clip, index=None)
-    assert frames.shape[0] == (route["steps"] + 1) // 2  # every 2nd tick by default
+    assert frames.shape[0] == (route["steps"] + 2) // 3  # every 3rd tick by default
     assert frames.shape[1] == PANEL + 32 and frames.shape[2] % 16 == 0
     red = [e for e in route["log"] if e["type"] == "red_light"]
     assert red, "the lane keeper ignores lights: this route has one to run"
     tick = round(red[0]["time"] * 5) - 1  # the tick that logged it; it flashes for the next second
-    assert any(banner(frames[k // 2]) for k in range(tick, tick + 4))
+    assert any(banner(frames[k // 3]) for k in range(tick, tick + 5))
     assert not banner(frames[0])
 
 

@@ -32,8 +32,8 @@ RED = (220, 30, 30)
 class VideoConfig:
     folder: Path
     routes: str = "all"  # all | failed: only routes that did not complete or had an infraction
-    every: int = 2  # record every n-th tick (2: 2.5 frames/s of the 5 Hz drive)
-    fps: int = 5  # played at the agent's tick rate: real time at every = 1, twice as fast at 2
+    every: int = 3  # record every n-th tick (3: 1.7 frames/s of the 5 Hz drive, 17 % of a drive's time)
+    hz: int = 5  # the agent's tick rate: clips play in real time
 
     def __post_init__(self) -> None:
         if self.routes not in ROUTES:
@@ -42,7 +42,7 @@ class VideoConfig:
             raise ValueError(f"video every: at least 1, got {self.every}")
 
 
-def writer_for(path: Path, fps: int):
+def writer_for(path: Path, fps: float):
     """An MP4 writer; ImportError names the extra to install."""
     try:
         import imageio.v2 as imageio
@@ -61,7 +61,7 @@ class RouteVideo:
         self.camera = CameraRenderer(road_map, camera or CameraConfig())
         self.bev_cfg = replace(bev or BevConfig(), size=96, resolution=0.4)  # 38 m of road ahead, cheap
         self.bev = BevRenderer(road_map, self.bev_cfg)
-        self.writer = writer_for(path, cfg.fps)
+        self.writer = writer_for(path, cfg.hz / cfg.every)
         self.tick, self.frames, self.flash = 0, 0, []  # flash: (name, last tick shown)
 
     def add(self, env, obs: dict, action: np.ndarray, info: dict, decoded: np.ndarray | None = None,
