@@ -190,3 +190,48 @@ def test_one_training_step_of_the_paper_profile():
     opt.step()
     assert torch.isfinite(losses["total"])
     assert batch["image"].shape[-2:] == (320, 832)
+
+
+def _called(model, cls) -> int:
+    """How many times modules of type `cls` run in one forward pass of `model`."""
+    calls = []
+    handles = [m.register_forward_hook(lambda *a: calls.append(1)) for m in model.modules() if isinstance(m, cls)]
+    return handles, calls
+
+
+@pytest.mark.parametrize("switch", ["lift", "single_frame", "kl", "segmentation", "spatial"])
+def test_each_paper_ablation_switch_changes_what_the_model_computes(switch):
+    """Each of Table 2's and Figure 3's switches, against the default model: it must remove (or
+    reshape) what it names, so a switch that became a no-op fails here."""
+    from benchmark.models.decoder import StyleDecoder
+    from benchmark.models.lift_splat import LiftSplat
+
+    overrides = {"lift": ["model.encoder.lift=false"], "single_frame": ["model.recurrent=false"],
+                 "kl": ["model.losses.kl=0.0"], "spatial": ["model.rssm.spatial=[16,6,6]"],
+                 "segmentation": ["model.losses.segmentation=0.0", "model.losses.centre=0.0",
+                                  "model.losses.offset=0.0"]}[switch]
+    runs = {}
+    for name, extra in (("default", []), ("switched", overrides)):
+        cfg = compose(["profile=ci", *extra])
+        profile = profile_from(cfg)
+        torch.manual_seed(0)
+        model = build_model(cfg.model, profile.sensors)
+        batch = fake_batch(profile, T=1 if switch == "single_frame" else 3)
+        handles, splats = _called(model, LiftSplat)
+        handles2, decoders = _called(model, StyleDecoder)
+        out, losses = model(batch), model.losses(batch)
+        for h in handles + handles2:
+            h.remove()
+        weights = cfg.model.losses
+        rest = sum(float(getattr(weights, k)) * float(v.detach()) for k, v in losses.items() if k not in ("total", "kl"))
+        runs[name] = {"splats": len(splats), "decoders": len(decoders), "prior": "prior" in out,
+                      "latent_dims": out["latent"].dim(), "bev": "bev" in out,
+                      "kl_in_total": "kl" in losses
+                      and float(losses["total"].detach()) - rest > 1e-3 * float(losses["kl"].detach()) / 2}
+    default, switched = runs["default"], runs["switched"]
+    assert default["splats"] > 0 and default["prior"] and default["bev"] and default["kl_in_total"]
+    assert default["latent_dims"] == 2
+    changed = {"lift": switched["splats"] == 0, "single_frame": not switched["prior"],
+               "kl": not switched["kl_in_total"], "segmentation": not switched["bev"] and switched["decoders"] == 0,
+               "spatial": switched["latent_dims"] == 4}[switch]
+    assert changed, f"{switch}: {switched}"
