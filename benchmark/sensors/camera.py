@@ -25,6 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from benchmark.config import ConfigError
 from benchmark.sensors.ground import Ground, ground_of
 
 # Label codes of `render(world, labels=True)` (int32): 0 is sky or ground; a vehicle pixel holds
@@ -58,6 +59,12 @@ _EDGES = (np.array([0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3]), np.array([1, 2, 3, 0, 
 _ALL_PAIRS = tuple(np.array(v) for v in zip(*[(i, j) for i in range(8) for j in range(i + 1, 8)]))
 
 
+def mile_crop(height: int, width: int) -> tuple[int, int, int, int]:
+    """MILE's crop (64, 138, 896, 458) of its 600 x 960 image, scaled to another full size."""
+    sy, sx = height / 600, width / 960
+    return int(64 * sx), int(138 * sy), int(896 * sx), int(458 * sy)
+
+
 @dataclass(frozen=True)
 class CameraConfig:
     """Full image size, horizontal field of view (degrees), mount in the ego frame (x forward,
@@ -69,12 +76,25 @@ class CameraConfig:
     position: tuple[float, float, float] = (-1.5, 0.0, 2.0)
     crop: tuple[int, int, int, int] | None = (64, 138, 896, 458)
 
+    def __post_init__(self) -> None:
+        """Size, field of view and crop are one geometry: a crop outside the image (the paper's
+        crop kept at a smaller size, say) would shift the intrinsics and render an empty frame."""
+        if self.height < 1 or self.width < 1:
+            raise ConfigError(f"sensors.camera: height and width must be positive, got {self.height} x {self.width}")
+        if not 0 < self.fov < 180:
+            raise ConfigError(f"sensors.camera.fov: degrees in (0, 180), got {self.fov}")
+        if self.crop is not None:
+            left, top, right, bottom = self.crop
+            if not (0 <= left < right <= self.width and 0 <= top < bottom <= self.height):
+                raise ConfigError(f"sensors.camera.crop: {list(self.crop)} (left, top, right, bottom) does not lie in the "
+                                 f"{self.height} x {self.width} image; change height, width and crop together "
+                                 f"(MILE's crop at {self.height} x {self.width}: {list(mile_crop(self.height, self.width))}), "
+                                 "or crop: null")
+
     @classmethod
     def at_resolution(cls, height: int, width: int, **kwargs) -> "CameraConfig":
         """MILE's camera at another full size, its crop scaled with it (150 x 240 -> 80 x 208)."""
-        sy, sx = height / 600, width / 960
-        crop = (int(64 * sx), int(138 * sy), int(896 * sx), int(458 * sy))
-        return cls(height=height, width=width, crop=crop, **kwargs)
+        return cls(height=height, width=width, crop=mile_crop(height, width), **kwargs)
 
     @property
     def shape(self) -> tuple[int, int]:
