@@ -182,20 +182,10 @@ def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_na
 
     import torch
 
-    from benchmark import kernels
-    from benchmark.config import compose
     from benchmark.data.dataset import synthetic_batch
-    from benchmark.models.registry import build_model
-    from benchmark.profiles import profile_from
-    from benchmark.train.loop import TrainConfig, autocast, optimizer_for, resolve_precision
+    from benchmark.train.loop import autocast, optimizer_for, resolve_precision
 
-    cfg = compose([f"profile={profile_name}"])
-    profile = profile_from(cfg)
-    kernels.use(kernels_name or profile.kernels)
-    tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
-    torch.set_num_threads(tcfg.threads)
-    torch.manual_seed(0)
-    base = kernels.training_layout(kernels_name or profile.kernels, build_model(cfg.model, profile.sensors))
+    cfg, profile, tcfg, base = _training_setup(profile_name, "mile", kernels_name)
     B, T = tcfg.batch_size, tcfg.sequence_length
     batch = synthetic_batch(profile.sensors, B, T)
     h, w = profile.sensors.camera.shape
@@ -220,15 +210,34 @@ def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_na
                 step(precision)
             seconds[precision] += time.perf_counter() - start
     params = sum(p.numel() for p in base.parameters()) / 1e6
-    info = kernels.describe()
     print(f"train benchmark, profile {profile_name}: MILE {params:.1f}M parameters, batch {B} x {T} frames of "
-          f"{h}x{w}, BEV {b}x{b}, {tcfg.threads} threads, {kernels_name or profile.kernels} kernels "
-          f"(ATen {info['aten']}, oneDNN {'on' if info['onednn'] else 'off'}), {info['cpu']}")
+          f"{h}x{w}, BEV {b}x{b}, {tcfg.threads} threads, {kernels_of(kernels_name or profile.kernels)}")
     for precision in precisions:
         rate = rounds * max(1, steps // rounds) / seconds[precision]
         print(f"  {precision:>4}: {rate:6.2f} it/s, {rate * B * T:7.1f} samples/s")
     print(f"  train.precision auto picks {resolve_precision('auto', torch.device('cpu'))} on this CPU; "
           f"the profile trains in {resolve_precision(tcfg.precision, torch.device('cpu'))} (train.precision={tcfg.precision})")
+
+
+def _training_setup(profile_name: str, model_name: str, kernels_name: str | None):
+    """(config, profile, TrainConfig, model) for a training bench: the kernels chosen, the
+    profile's threads, seed 0, the model in its training layout."""
+    import torch
+
+    from benchmark import kernels
+    from benchmark.config import compose
+    from benchmark.models.registry import build_model
+    from benchmark.profiles import profile_from
+    from benchmark.train.loop import TrainConfig
+
+    cfg = compose([f"profile={profile_name}", f"model={model_name}"])
+    profile = profile_from(cfg)
+    kernels.use(kernels_name or profile.kernels)
+    tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
+    torch.set_num_threads(tcfg.threads)
+    torch.manual_seed(0)
+    model = kernels.training_layout(kernels_name or profile.kernels, build_model(cfg.model, profile.sensors))
+    return cfg, profile, tcfg, model
 
 
 def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name: str | None) -> None:
@@ -240,22 +249,12 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
 
     import torch
 
-    from benchmark import kernels
-    from benchmark.config import compose
     from benchmark.data.collect import collect
     from benchmark.data.dataset import SequenceDataset
-    from benchmark.models.registry import build_model
-    from benchmark.profiles import profile_from
     from benchmark.train.breakdown import breakdown, table
-    from benchmark.train.loop import TrainConfig, collate, data_needs, optimizer_for, resolve_precision
+    from benchmark.train.loop import collate, data_needs, optimizer_for, resolve_precision
 
-    cfg = compose([f"profile={profile_name}", f"model={model_name}"])
-    profile = profile_from(cfg)
-    kernels.use(kernels_name or profile.kernels)
-    tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
-    torch.set_num_threads(tcfg.threads)
-    torch.manual_seed(0)
-    model = kernels.training_layout(kernels_name or profile.kernels, build_model(cfg.model, profile.sensors))
+    cfg, profile, tcfg, model = _training_setup(profile_name, model_name, kernels_name)
     optimizer = optimizer_for(model, tcfg)
     precision = resolve_precision(tcfg.precision, torch.device("cpu"))
     T = tcfg.sequence_length if cfg.model.get("recurrent", True) else 1
@@ -270,16 +269,14 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
                    for k in range(2)]
         load_s = (time.perf_counter() - start) / len(batches)
     params = sum(p.numel() for p in model.parameters()) / 1e6
-    info = kernels.describe()
     print(f"training breakdown, profile {profile_name}: {model_name} {params:.1f}M parameters, batch {B} x {window} "
-          f"frames, {precision}, {tcfg.threads} threads, {kernels_name or profile.kernels} kernels "
-          f"(ATen {info['aten']}, oneDNN {'on' if info['onednn'] else 'off'}), {info['cpu']}")
+          f"frames, {precision}, {tcfg.threads} threads, {kernels_of(kernels_name or profile.kernels)}")
     phases = [("teacher", 0.0), ("student", 1.0)] if hasattr(model, "set_progress") else [("", None)]
     for label, progress in phases:
         if progress is not None:
             model.set_progress(progress)
             print(f" {label} phase")
-        for line in table(breakdown(model, optimizer, batches, precision, load_s, steps, tcfg.grad_clip)):
+        for line in table(breakdown(model, optimizer, batches, precision, load_s, tcfg.grad_clip, steps)):
             print(line)
 
 
@@ -321,7 +318,7 @@ def bench_deploy(checkpoint: str | None, profile_name: str, steps: int, sequence
                            list(range(batch)), 0, short, batch=slots)
         rates[slots] = sum(r["steps"] for r in out["routes"]) / (time.perf_counter() - start)
     print(f"closed loop, MILE recurrent, Town05 routes 0-{batch - 1} cut to {route_length:g} m, one thread, "
-          f"{kernels_of(profile)} kernels")
+          f"{kernels_of(profile.kernels)}")
     for slots, rate in rates.items():
         print(f"  {slots:>2} route(s) at once: {rate:7.1f} agent steps/s")
     print(f"  batched / one at a time: {rates[batch] / rates[1]:.1f}x")
@@ -352,7 +349,7 @@ def bench_video(checkpoint: str | None, profile_name: str, route_length: float, 
     steps = sum(r["steps"] for r in out["routes"])
     print(f"video benchmark, MILE {profile.name} ({checkpoint or 'initial weights'}), recurrent, batch "
           f"{profile.eval_batch}, Town05 routes 0-9 cut to {route_length:g} m ({steps} agent steps), every "
-          f"{every} tick(s), {kernels_of(profile)}")
+          f"{every} tick(s), {kernels_of(profile.kernels)}")
     for filmed, values in seconds.items():
         print(f"  {'with video' if filmed else 'without':>10}: {', '.join(f'{v:.1f}' for v in values)} s")
     ratio = sum(seconds[True]) / sum(seconds[False])
@@ -381,11 +378,12 @@ def _mile_for_bench(checkpoint: str | None, profile_name: str):
     return model, profile, cfg
 
 
-def kernels_of(profile) -> str:
+def kernels_of(name: str) -> str:
+    """"native kernels (ATen avx512, oneDNN on), <CPU>": what a bench's figures were computed with."""
     from benchmark import kernels
 
     info = kernels.describe()
-    return f"{profile.kernels} (ATen {info['aten']}, oneDNN {'on' if info['onednn'] else 'off'}), {info['cpu']},"
+    return f"{name} kernels (ATen {info['aten']}, oneDNN {'on' if info['onednn'] else 'off'}), {info['cpu']}"
 
 
 def bench_ppo(checkpoint: str, steps: int) -> None:

@@ -22,6 +22,21 @@ class ConfigError(ValueError):
     """A config value that does not fit its dataclass; the message names the key."""
 
 
+def read_yaml(path: Path, error: type[Exception], name: str) -> Any:
+    """A YAML file's data (a town, a spec); `error` (its one line starting with `name`) says where
+    parsing stopped, or that the file is not YAML text."""
+    import yaml
+
+    try:
+        return yaml.safe_load(Path(path).read_text())
+    except yaml.MarkedYAMLError as err:
+        mark = err.problem_mark or err.context_mark
+        line = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
+        raise error(f"{name}:{line} not valid YAML ({err.problem or err.context})") from None
+    except (yaml.YAMLError, UnicodeDecodeError) as err:
+        raise error(f"{name}: not a YAML text file ({type(err).__name__})") from None
+
+
 def compose(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     """The composed config for these hydra overrides (e.g. ["profile=ci", "model=mile"]). A bad
     override is a ConfigError on one line that also says what is allowed, which hydra's first

@@ -32,6 +32,7 @@ from benchmark.sim.env import road_map_of
 from benchmark.sim.expert import AGENTS as PRIVILEGED
 from benchmark.sim.town import TownError, unknown
 from benchmark.sim.weather import get_weather
+from benchmark.specs.records import write_json
 
 COLUMNS = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward", "km")
 
@@ -80,6 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         kwargs = agent_kwargs(args.agent_kwargs)
+        # A model of the user's own, by the name its checkpoint's config gives it: driven as the baselines are.
+        own_model = bool(args.checkpoint) and not is_import_path(args.agent) and args.agent not in agents
         if is_import_path(args.agent):
             load_class(args.agent)  # a user's agent: importable, with its __call__
         elif args.agent not in agents and not args.checkpoint:
@@ -99,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
         get_weather(args.weather)
         profile = get_profile(args.profile)
         routes = parse_routes(args.routes, len(road_map_of(args.town).town.routes))
-        if args.agent in learned or (args.checkpoint and not is_import_path(args.agent) and args.agent not in agents):
+        if args.agent in learned or own_model:
             model, profile, cfg = load_checkpoint(args.checkpoint)
             if cfg.model.name != args.agent:
                 raise TownError(f"{args.checkpoint} holds a {cfg.model.name} model, not {args.agent}")
@@ -113,8 +116,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{r['route']:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
               flush=True)
 
-    if args.agent in BASELINES or (args.checkpoint and args.agent not in agents and not is_import_path(args.agent)):
-        def make_agent(slots: int):  # a baseline, or a model of your own: the baselines' protocol
+    if args.agent in BASELINES or own_model:
+        def make_agent(slots: int):  # the baselines' protocol
             return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
     elif args.agent == "mile":
         def make_agent(slots: int):
@@ -151,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         clips = [r["video"] for r in out["routes"] if r.get("video")]
         print(f"videos: {len(clips)} clip(s) in {args.video}" + (f" ({args.video_routes} routes)" if clips else ""))
     if args.json:
-        write_atomic(Path(args.json), json.dumps(out, indent=1, default=float))
+        write_json(Path(args.json), out)  # whole or not at all
     return 0
 
 
@@ -189,13 +192,6 @@ def check_output(path: str) -> None:
         raise TownError(f"--json {path}: the folder {target.parent} does not exist")
     if not os.access(target.parent, os.W_OK):
         raise TownError(f"--json {path}: the folder {target.parent} is not writable")
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """A reader, or a crash halfway, never sees half a file."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
 
 
 if __name__ == "__main__":

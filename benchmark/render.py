@@ -17,7 +17,7 @@ from PIL import Image, ImageDraw
 
 from benchmark.cli import add_profile, add_town, add_weather
 from benchmark.profiles import get_profile
-from benchmark.sensors.bev import BevConfig, BevRenderer, colourise
+from benchmark.sensors.bev import BevConfig, BevRenderer, colourise, ego_box
 from benchmark.sensors.camera import CameraConfig, CameraRenderer
 from benchmark.sensors.frames import to_pixels
 from benchmark.sensors.lidar import Lidar, LidarConfig
@@ -27,12 +27,6 @@ from benchmark.sim.expert import Expert
 from benchmark.sim.routes import plan_route
 from benchmark.sim.town import TownError
 from benchmark.sim.weather import WEATHERS, get_weather
-
-
-def ego_box(cfg: BevConfig, image: Image.Image, scale: int, length: float = 5.0, width: float = 2.0) -> None:
-    corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [length / 2, width / 2]
-    px = to_pixels(corners, cfg.size, cfg.resolution, cfg.behind) * scale
-    ImageDraw.Draw(image).polygon([tuple(p) for p in px], fill=(0, 0, 0))
 
 
 ROUTE_COLOURS = [(220, 60, 60), (40, 120, 220), (230, 160, 20), (40, 170, 90), (160, 70, 200),

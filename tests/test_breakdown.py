@@ -36,7 +36,7 @@ def test_flops_by_part_add_up_to_the_whole_and_go_where_the_convolutions_are():
 
 def test_breakdown_times_every_stage_of_an_iteration():
     model, batch, tcfg = _mile()
-    b = breakdown(model, optimizer_for(model, tcfg), [batch], "fp32", load_s=0.001, steps=2)
+    b = breakdown(model, optimizer_for(model, tcfg), [batch], "fp32", load_s=0.001, grad_clip=tcfg.grad_clip, steps=2)
     assert all(r.forward_s >= 0 and r.backward_s >= 0 for r in b.parts.values())
     assert b.parts["encoder.image"].forward_s > b.parts["policy"].forward_s
     assert b.rest.forward_s >= 0 and b.optimizer_s > 0 and b.matmul_flops > 1e8

@@ -181,7 +181,6 @@ class MileAgent:
                 "route": torch.tensor(obs["route_map"])[None],
                 "speed": torch.tensor(obs["speed"])[None].float()}
 
-
     def _single_frame(self, frames: list[dict], imagine: list[bool]) -> dict:
         """A model without memory cannot imagine: while MILE imagines, it acts on its last observed
         frame (the paper's one-frame baseline of Figure 4)."""
@@ -267,8 +266,8 @@ class MileAgent:
 
 
 def _gather(outs: dict[int, dict], slots: int) -> dict:
-    """Per-slot outputs of batch 1 -> one output of batch `slots` (zeros where a slot was idle)."""
-    first = next(iter(outs.values()))
+    """Per-slot outputs of batch 1 (at least one) -> one output of batch `slots` (zeros where a
+    slot was idle)."""
 
     def merge(parts: list) -> object:
         sample = parts[0]
@@ -281,4 +280,4 @@ def _gather(outs: dict[int, dict], slots: int) -> dict:
             return {key: merge([p[key] for p in parts]) for key in sample}
         return [merge([p[i] for p in parts]) for i in range(len(sample))]
 
-    return merge([outs[k] for k in outs]) if outs else first
+    return merge(list(outs.values()))

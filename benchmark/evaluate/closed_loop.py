@@ -6,7 +6,7 @@ slot's observation (None for an idle slot) and returns one action per slot, so t
 agent runs one forward pass for all its routes. Each route keeps its own world, seeded as when
 driven alone; a slot that finishes its route takes the next one. A learned agent's network
 always runs at batch `slots`, idle slots padded, so a route's record does not depend on which
-routes share its batch (tests/test_closed_loop.py), only on the batch size, which the
+routes share its batch (tests/test_train.py, tests/test_baselines.py), only on the batch size, which the
 evaluation's key names (benchmark/specs/plan.py)."""
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, rout
                 if video is not None:
                     name = f"{Path(town).stem}_{weather}_seed{seed}_route{route}.mp4"
                     driving[k].video = RouteVideo(video, Path(video.folder) / name, env.unwrapped.road_map,
-                                                  profile.sensors.camera, profile.sensors.bev)
+                                                  profile.sensors.camera, profile.sensors.bev, profile.world.policy_hz)
         actions = agent.act([d.obs if d else None for d in driving], [d.env.unwrapped if d else None for d in driving])
         for k, d in enumerate(driving):
             if d is None:

@@ -1,7 +1,7 @@
 """A video of a closed-loop drive, one MP4 per route (`benchmark.drive --video DIR`): the front
 camera, the BEV labels with the ego and its route, and for MILE its decoded BEV (marked while it
 imagines), under a line with the action, the speed, the light ahead and the running driving score;
-each infraction flashes with its name at the tick it was logged.
+each infraction flashes with its name for a second from the tick it was logged.
 
 The clip streams to its file as the route is driven (imageio with imageio-ffmpeg, the optional
 `video` extra), every `every`-th tick; with `routes: failed` a route that completed without
@@ -16,12 +16,12 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from benchmark.sensors.bev import BevConfig, BevRenderer, colourise
+from benchmark.sensors.bev import BevConfig, BevRenderer, colourise, ego_box
 from benchmark.sensors.camera import CameraConfig, CameraRenderer
 from benchmark.sensors.frames import to_pixels, world_to_ego
 
 ROUTES = ("all", "failed")
-FLASH_TICKS = 5  # an infraction's name stays on screen one second at 5 Hz
+FLASH_SECONDS = 1.0  # an infraction's name stays on screen this long
 PANEL = 160  # px, the height of every panel (a multiple of 16, as the H.264 encoder wants)
 BAR = 32  # px, the text line under the panels
 FONT = ImageFont.load_default_imagefont()  # PIL's bitmap font: a tenth of the cost of its TrueType default
@@ -32,8 +32,7 @@ RED = (220, 30, 30)
 class VideoConfig:
     folder: Path
     routes: str = "all"  # all | failed: only routes that did not complete or had an infraction
-    every: int = 3  # record every n-th tick (3: 1.7 frames/s of the 5 Hz drive, 17 % of a drive's time)
-    hz: int = 5  # the agent's tick rate: clips play in real time
+    every: int = 3  # record every n-th tick (3: 1.7 frames/s of a 5 Hz drive; docs/speed.md has the cost)
 
     def __post_init__(self) -> None:
         if self.routes not in ROUTES:
@@ -56,27 +55,31 @@ class RouteVideo:
     """One route's clip, fed once per tick after the env stepped."""
 
     def __init__(self, cfg: VideoConfig, path: Path, road_map, camera: CameraConfig | None,
-                 bev: BevConfig | None) -> None:
-        self.cfg, self.path = cfg, path
-        self.camera = CameraRenderer(road_map, camera or CameraConfig())
+                 bev: BevConfig | None, policy_hz: int) -> None:
+        """`policy_hz`: the drive's tick rate, so that the clip plays in real time."""
+        self.cfg, self.path, self.road_map = cfg, path, road_map
+        self.camera_cfg, self.camera = camera or CameraConfig(), None  # rendered only for an agent without one
         self.bev_cfg = replace(bev or BevConfig(), size=96, resolution=0.4)  # 38 m of road ahead, cheap
         self.bev = BevRenderer(road_map, self.bev_cfg)
-        self.writer = writer_for(path, cfg.hz / cfg.every)
-        self.tick, self.frames, self.flash = 0, 0, []  # flash: (name, last tick shown)
+        self.writer = writer_for(path, policy_hz / cfg.every)
+        self.flash_ticks = max(1, round(FLASH_SECONDS * policy_hz))
+        self.tick, self.flash = 0, []  # flash: (name, last tick shown)
 
     def add(self, env, obs: dict, action: np.ndarray, info: dict, decoded: np.ndarray | None = None,
             imagining: bool = False) -> None:
         for event in info.get("events", []):
-            self.flash.append((event["type"], self.tick + FLASH_TICKS - 1))
+            self.flash.append((event["type"], self.tick + self.flash_ticks - 1))
         self.flash = [(name, until) for name, until in self.flash if until >= self.tick]
         if self.tick % self.cfg.every == 0:
             self.writer.append_data(self._frame(env, obs, action, decoded, imagining))
-            self.frames += 1
         self.tick += 1
 
     def _frame(self, env, obs: dict, action: np.ndarray, decoded: np.ndarray | None, imagining: bool) -> np.ndarray:
         world = env.world
-        camera = obs["image"] if obs.get("image") is not None else self.camera.render(world)
+        camera = obs.get("image")
+        if camera is None:  # a privileged agent's drive renders no camera: the video does
+            self.camera = self.camera or CameraRenderer(self.road_map, self.camera_cfg)
+            camera = self.camera.render(world)
         panels = [_fit(camera), self._labels(env)]
         if decoded is not None:
             panels.append(_fit(colourise(decoded), square=True, label="imagined BEV" if imagining else "decoded BEV"))
@@ -105,8 +108,7 @@ class RouteVideo:
         ahead = env.plan.reference.positions(np.linspace(env.progress, min(env.progress + 40.0, env.plan.length), 20))
         px = to_pixels(world_to_ego(ahead, world.ego.position, world.ego.heading), cfg.size, cfg.resolution, cfg.behind)
         draw.line([tuple(p) for p in px], fill=RED, width=2)
-        corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [2.5, 1.0]
-        draw.polygon([tuple(p) for p in to_pixels(corners, cfg.size, cfg.resolution, cfg.behind)], fill=(0, 0, 0))
+        ego_box(cfg, image, 1)
         return _fit(np.asarray(image), square=True, label="BEV labels")
 
     def close(self, result: dict) -> Path | None:

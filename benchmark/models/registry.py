@@ -80,16 +80,21 @@ def _entry_points() -> dict[str, str]:
     return {ep.name: ep.value for ep in importlib.metadata.entry_points(group=ENTRY_POINTS)}
 
 
-def model_config(model_cfg: DictConfig | dict) -> tuple[str, Any]:
-    """(name, typed config); ConfigError names an unknown model, key or bad value."""
+def _resolve(model_cfg: DictConfig | dict) -> tuple[str, Entry, Any]:
+    """(name, registry entry, typed config); ConfigError names an unknown model, key or bad value."""
     cfg = OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig) else dict(model_cfg)
     name = cfg.pop("name")
     entry = entry_of(name, cfg)
     cfg.pop("entry", None)
-    return name, build(entry.config(), cfg, "model")
+    return name, entry, build(entry.config(), cfg, "model")
+
+
+def model_config(model_cfg: DictConfig | dict) -> tuple[str, Any]:
+    """(name, typed config); ConfigError names an unknown model, key or bad value."""
+    name, _, typed_cfg = _resolve(model_cfg)
+    return name, typed_cfg
 
 
 def build_model(model_cfg: DictConfig | dict, sensors: SensorConfig) -> nn.Module:
-    cfg = OmegaConf.to_container(model_cfg, resolve=True) if isinstance(model_cfg, DictConfig) else dict(model_cfg)
-    name, typed_cfg = model_config(cfg)
-    return entry_of(name, cfg).build(typed_cfg, sensors)
+    _, entry, typed_cfg = _resolve(model_cfg)
+    return entry.build(typed_cfg, sensors)

@@ -15,7 +15,7 @@ difference the table can tell from 0 at its n: 1.96 x sqrt(2) x the standard err
 reference row's mean (the bootstrap's), the half-width of a difference's interval between two
 rows with the reference's spread.
 
-Input: one row per route driven, columns KEYS + STRATUM + RUN + the metric (frame.routes_from_records).
+Input: one row per route driven, columns KEYS + STRATUM + seed, repeat + the metric (frame.routes_from_records).
 """
 
 from __future__ import annotations
@@ -28,8 +28,9 @@ import numpy as np
 import pandas as pd
 from scipy import stats as scipy_stats
 
+from benchmark.report.stats import group_key
+
 STRATUM = ("town", "route", "weather")
-RUN = ("seed", "repeat")
 CONFIDENCE = 0.95
 RESAMPLES = 2000
 SEED = 0  # the bootstrap's own generator: a table renders the same every time
@@ -83,13 +84,11 @@ def row_statistics(routes: pd.DataFrame, keys: Sequence[str], metric: str,
     """One row per group of `keys` (first-appearance order): n (and its seeds, strata, repeats),
     mean and IQM with intervals, and against the baseline group (`baseline` fixes some keys, the
     others matched, as in stats.summarise): diff, its interval, p_improvement, told_apart."""
-    groups = list(routes.groupby(list(keys), sort=False, dropna=False))
-    index = {tuple(_key(v) for v in (values if isinstance(values, tuple) else (values,))): g
-             for values, g in groups}
+    groups = [(dict(zip(keys, values if isinstance(values, tuple) else (values,))), g)
+              for values, g in routes.groupby(list(keys), sort=False, dropna=False)]
+    index = {group_key(own, keys): g for own, g in groups}
     out = []
-    for values, group in groups:
-        values = values if isinstance(values, tuple) else (values,)
-        own = dict(zip(keys, values))
+    for own, group in groups:
         strata = _strata(group, metric)
         samples = list(strata.values())
         row = {**own, "seeds": group["seed"].nunique(), "strata": len(strata), "repeats": group["repeat"].nunique()}
@@ -100,16 +99,12 @@ def row_statistics(routes: pd.DataFrame, keys: Sequence[str], metric: str,
         row["iqm_low"], row["iqm_high"], _ = _interval(samples, _pooled_iqm)
         row.update(diff=math.nan, diff_low=math.nan, diff_high=math.nan, p_improvement=math.nan, told_apart=None)
         if baseline is not None:
-            ref_key = tuple(_key({**own, **baseline}[k]) for k in keys)
+            ref_key = group_key({**own, **baseline}, keys)
             reference = index.get(ref_key)
-            if reference is not None and ref_key != tuple(_key(v) for v in values):
+            if reference is not None and ref_key != group_key(own, keys):
                 row.update(_versus(strata, _strata(reference, metric)))
         out.append(row)
     return pd.DataFrame(out)
-
-
-def _key(value: object) -> object:
-    return None if value is None or (isinstance(value, float) and math.isnan(value)) else value
 
 
 def _versus(own: dict[tuple, np.ndarray], reference: dict[tuple, np.ndarray]) -> dict:

@@ -15,18 +15,27 @@ from benchmark.specs.records import read_json
 KEYS = ["variant", "seed", "mode", "imagination_ratio"]
 
 
+def _evaluations(plan: Plan, results: Path):
+    """(unit, its row keys, its record or None when it has no current result) per evaluation unit."""
+    for unit in plan.units["evaluate"]:
+        record = read_json(results / f"{unit.id}.json")
+        if record is None or record.get("status") != "done" or record.get("hash") != unit.key:
+            record = None
+        p = unit.payload
+        keys = {"variant": p["variant"], "seed": p["seed"], "mode": p["mode"] or "privileged",
+                "imagination_ratio": p["imagination_ratio"]}
+        yield unit, keys, record
+
+
 def frame_from_records(plan: Plan, results: Path) -> tuple[pd.DataFrame, list[str]]:
     """(one row per evaluated model and setting, names of the evaluation units without a result)."""
     labels = {v.name: v.label for v in plan.spec.variants}
     rows, missing = [], []
-    for unit in plan.units["evaluate"]:
-        record = read_json(results / f"{unit.id}.json")
-        if record is None or record.get("status") != "done" or record.get("hash") != unit.key:
+    for unit, keys, record in _evaluations(plan, results):
+        if record is None:
             missing.append(unit.name)
-            continue
-        p = unit.payload
-        rows.append({"variant": p["variant"], "seed": p["seed"], "mode": p["mode"] or "privileged",
-                     "imagination_ratio": p["imagination_ratio"], **record["metrics"]})
+        else:
+            rows.append({**keys, **record["metrics"]})
     if not rows:
         return pd.DataFrame(columns=[*KEYS, "label"]), missing
     frame = pd.DataFrame(rows).groupby(KEYS, sort=False, dropna=False).mean(numeric_only=True).reset_index()
@@ -38,15 +47,9 @@ def routes_from_records(plan: Plan, results: Path) -> pd.DataFrame:
     """One row per route driven: KEYS, town, route, weather, repeat (0: each route is driven once
     per evaluation) and the route's scores."""
     rows = []
-    for unit in plan.units["evaluate"]:
-        record = read_json(results / f"{unit.id}.json")
-        if record is None or record.get("status") != "done" or record.get("hash") != unit.key:
-            continue
-        p = unit.payload
-        own = {"variant": p["variant"], "seed": p["seed"], "mode": p["mode"] or "privileged",
-               "imagination_ratio": p["imagination_ratio"]}
-        for route in record.get("routes", []):
-            rows.append({**own, "town": route["town"], "route": route["route"], "weather": route["weather"],
+    for _, keys, record in _evaluations(plan, results):
+        for route in (record or {}).get("routes", []):
+            rows.append({**keys, "town": route["town"], "route": route["route"], "weather": route["weather"],
                          "repeat": route.get("repeat", 0),
                          **{k: v for k, v in route.items() if isinstance(v, (int, float)) and k != "seed"}})
     return pd.DataFrame(rows)

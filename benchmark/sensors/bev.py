@@ -146,3 +146,12 @@ def out_of_view_mask(cfg: BevConfig, camera_x: float, fov_degrees: float) -> np.
 
 def colourise(labels: np.ndarray) -> np.ndarray:
     return PALETTE[labels]
+
+
+def ego_box(cfg: BevConfig, image, scale: int, length: float = 5.0, width: float = 2.0) -> None:
+    """Draw the ego in black on a PIL picture of a BEV grid of `cfg`, scaled `scale` times."""
+    from PIL import ImageDraw
+
+    corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]]) * [length / 2, width / 2]
+    px = to_pixels(corners, cfg.size, cfg.resolution, cfg.behind) * scale
+    ImageDraw.Draw(image).polygon([tuple(p) for p in px], fill=(0, 0, 0))

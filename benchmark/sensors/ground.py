@@ -19,7 +19,6 @@ one.
 from __future__ import annotations
 
 from collections import OrderedDict
-
 from dataclasses import dataclass
 from enum import IntEnum
 

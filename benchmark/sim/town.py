@@ -13,7 +13,7 @@ from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-import yaml
+from benchmark.config import read_yaml
 
 TOWN_DIR = Path(__file__).parent / "towns"
 
@@ -267,12 +267,5 @@ def load_town(name_or_path: str | Path) -> Town:
     """Load a shipped town by name (Town01..Town06) or any town file by path."""
     check_town(name_or_path)
     path = Path(name_or_path) if is_town_path(name_or_path) else TOWN_DIR / f"{name_or_path}.yaml"
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.MarkedYAMLError as err:
-        mark = err.problem_mark or err.context_mark
-        line = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
-        raise TownError(f"town file {path}:{line} not valid YAML ({err.problem or err.context})") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise TownError(f"town file {path}: not a YAML text file ({type(err).__name__})") from None
+    data = read_yaml(path, TownError, f"town file {path}")
     return parse_town(data, source=str(path) if is_town_path(name_or_path) else path.stem)

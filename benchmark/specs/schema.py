@@ -12,9 +12,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from benchmark.config import ConfigError, build
+from benchmark.config import ConfigError, build, read_yaml
 from benchmark.evaluate.modes import MODES
 from benchmark.evaluate.user_agents import AgentError, is_import_path, load_class
 from benchmark.sim.expert import AGENTS as PRIVILEGED
@@ -109,14 +107,7 @@ def load_spec(path: str | Path) -> Spec:
         raise SpecError(f"{path}: no such spec file")
     if not path.is_file():
         raise SpecError(f"{path}: a folder, not a spec file (the paper's specs: ablations/*.yaml)")
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.MarkedYAMLError as err:
-        mark = err.problem_mark or err.context_mark
-        line = f" line {mark.line + 1}, column {mark.column + 1}:" if mark else ""
-        raise SpecError(f"{path}:{line} not valid YAML ({err.problem or err.context})") from None
-    except (yaml.YAMLError, UnicodeDecodeError) as err:
-        raise SpecError(f"{path}: not a YAML text file ({type(err).__name__})") from None
+    data = read_yaml(path, SpecError, str(path))
     try:
         return validate(_normalise(data))
     except (ConfigError, TownError, SpecError) as err:

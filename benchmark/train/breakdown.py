@@ -17,6 +17,7 @@ from __future__ import annotations
 import bisect
 import math
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import torch
@@ -98,6 +99,20 @@ def matmul_rate(size: int = 2048, seconds: float = 1.0) -> float:
     return 2 * size**3 * n / elapsed
 
 
+@contextmanager
+def _around(model: nn.Module, parts: dict[str, nn.Module], enter, leave):
+    """`enter(name)` and `leave(name)` hooked before and after each part's forward for one
+    iteration; the hooks and the iteration's gradients are gone afterwards."""
+    handles = [h for name, m in parts.items()
+               for h in (m.register_forward_pre_hook(enter(name)), m.register_forward_hook(leave(name)))]
+    try:
+        yield
+    finally:
+        for h in handles:
+            h.remove()
+        model.zero_grad(set_to_none=True)
+
+
 def _sequence_nr() -> int:
     """The autograd sequence number the next node will get (numbers grow with every node made)."""
     with torch.enable_grad():  # inside a frozen teacher's no_grad too
@@ -144,17 +159,10 @@ def _flops(model: nn.Module, batch: dict, precision: str, parts: dict[str, nn.Mo
             mode.part = ""
         return hook
 
-    handles = [h for name, m in parts.items()
-               for h in (m.register_forward_pre_hook(enter(name)), m.register_forward_hook(leave(name)))]
-    try:
-        with mode:
-            with autocast(torch.device("cpu"), precision):
-                loss = model.losses(batch)["total"]
-            loss.backward()
-    finally:
-        for h in handles:
-            h.remove()
-        model.zero_grad(set_to_none=True)
+    with _around(model, parts, enter, leave), mode:
+        with autocast(torch.device("cpu"), precision):
+            loss = model.losses(batch)["total"]
+        loss.backward()
     return {name: (mode.flop.get((name, False), 0), mode.flop.get((name, True), 0)) for name in (*parts, "")}
 
 
@@ -173,18 +181,12 @@ def _shares(model: nn.Module, batch: dict, precision: str, parts: dict[str, nn.M
             open_ranges.pop(name).__exit__(None, None, None)
         return hook
 
-    handles = [h for name, m in parts.items()
-               for h in (m.register_forward_pre_hook(enter(name)), m.register_forward_hook(leave(name)))]
-    try:
-        with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as prof:
-            with record_function("step::forward"), autocast(torch.device("cpu"), precision):
-                loss = model.losses(batch)["total"]
-            with record_function("step::backward"):
-                loss.backward()
-    finally:
-        for h in handles:
-            h.remove()
-        model.zero_grad(set_to_none=True)
+    with _around(model, parts, enter, leave), torch.profiler.profile(
+            activities=[torch.profiler.ProfilerActivity.CPU]) as prof:
+        with record_function("step::forward"), autocast(torch.device("cpu"), precision):
+            loss = model.losses(batch)["total"]
+        with record_function("step::backward"):
+            loss.backward()
     events = prof.events()
     forward = dict.fromkeys(parts, 0.0)
     backward = dict.fromkeys(parts, 0.0)
@@ -209,9 +211,10 @@ def _shares(model: nn.Module, batch: dict, precision: str, parts: dict[str, nn.M
 
 
 def breakdown(model: nn.Module, optimizer: torch.optim.Optimizer, batches: list[dict], precision: str,
-              load_s: float, steps: int = 6, grad_clip: float = 1.0) -> Breakdown:
+              load_s: float, grad_clip: float, steps: int = 6) -> Breakdown:
     """Time `steps` plain iterations over `batches` (cycled; after two of warm-up), then split them
-    by part. `load_s`: the seconds one batch took to read from the data set and collate."""
+    by part. `load_s`: the seconds one batch took to read from the data set and collate;
+    `grad_clip`: the training's (train.grad_clip), so that the optimiser step costs what it does."""
     parts = parts_of(model, batches[0])
     model.train()
     seconds = {"forward": 0.0, "backward": 0.0, "optimizer": 0.0}
