@@ -63,6 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--routes", default="all", help="'all' or comma-separated route indices of the town, e.g. 0,3,7")
     add_profile(ap, why="a checkpoint's own profile wins")
     ap.add_argument("--seed", type=int, default=0, help="traffic seed (default 0)")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="drive each route this many times, repeat r in the traffic of seed + 1000 r (default 1)")
     ap.add_argument("--json", default=None, help="write the results here (its folder must exist)")
     ap.add_argument("--checkpoint", default=None, help="run folder of a trained model (--agent mile)")
     ap.add_argument("--mode", default="recurrent", help="deployment mode: " + ", ".join(MODES))
@@ -94,6 +96,8 @@ def main(argv: list[str] | None = None) -> int:
             raise TownError(unknown("deployment mode", args.mode, list(MODES)))
         if args.batch is not None and args.batch < 1:
             raise TownError(f"--batch {args.batch}: routes driven at once, at least 1")
+        if args.repeats < 1:
+            raise TownError(f"--repeats {args.repeats}: drives of each route, at least 1")
         if not 0.0 <= args.imagination_ratio < 1.0:
             raise TownError(f"--imagination-ratio {args.imagination_ratio}: expected a share in [0, 1)")
         if args.json:
@@ -113,7 +117,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'route':>6} " + " ".join(f"{c:>18}" for c in COLUMNS) + "  termination")
 
     def show(r: dict) -> None:
-        print(f"{r['route']:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
+        name = f"{r['route']}" + (f"/{r['repeat']}" if args.repeats > 1 else "")
+        print(f"{name:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
               flush=True)
 
     if args.agent in BASELINES or own_model:
@@ -131,7 +136,8 @@ def main(argv: list[str] | None = None) -> int:
         def make_agent(slots: int):
             return Privileged(args.agent, slots)
     try:
-        out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch, video)
+        out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch, video,
+                           args.repeats)
     except AgentError as err:  # a user's agent broke the protocol while driving
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -149,7 +155,7 @@ def main(argv: list[str] | None = None) -> int:
               ", ".join(f"{s} {n} ({sides['median_speed'][s]:.1f})" for s, n in sides["count"].items() if n))
     out["settings"] = {"agent": args.agent, "town": args.town, "weather": args.weather, "routes": routes,
                        "profile": profile.name, "seed": args.seed, "checkpoint": args.checkpoint, "mode": args.mode,
-                       "imagination_ratio": args.imagination_ratio}
+                       "imagination_ratio": args.imagination_ratio, "repeats": args.repeats}
     if video is not None:
         clips = [r["video"] for r in out["routes"] if r.get("video")]
         print(f"videos: {len(clips)} clip(s) in {args.video}" + (f" ({args.video_routes} routes)" if clips else ""))

@@ -28,13 +28,19 @@ INFRACTION_TYPES: tuple[str, ...] = tuple(PENALTY) + ("outside_lane", "route_dev
 """Every logged event type; outside_lane acts on IP through the distance fraction,
 route_deviation and agent_blocked only end the episode."""
 
+SCORING_VERSION = 2  # of the rules below; an evaluation's key holds it, so records scored by other rules rerun
 BLOCKED_SECONDS = 90.0  # MILE's evaluation; the leaderboard uses 180 s.
 BLOCKED_SPEED = 0.1  # m/s
-DEVIATION_METRES = 30.0
+DEVIATION_METRES = 30.0  # farther from the route ends it at once
+OFF_ROUTE_METRES = 15.0  # driving farther than this from the route counts towards...
+OFF_ROUTE_FRACTION = 0.3  # ...this fraction of the route length, beyond which it ends (carla_gym route_deviation.py)
 COMPLETION_FRACTION = 0.99
 COMPLETION_DISTANCE = 10.0  # m
 COLLISION_SAME_ACTOR_SECONDS = 5.0
-COLLISION_AREA_METRES = 3.0
+COLLISION_AREA_METRES = 3.0  # a contact this close to a registered spot is the same collision...
+COLLISION_FORGET_METRES = 5.0  # ...and a spot is kept until the ego is this far (MAX_AREA_OF_COLLISION)
+PER_KM_FLOOR = 0.001  # km: the least completed route distance a per-km rate divides by (carla_gym)
+PER_KM_CONVENTION = "each route's count / its completed route km (RC x length, at least 0.001 km), mean over routes"
 
 V_MAX = 6.0  # m/s, Roach's maximum desired speed
 VEHICLE_MARGIN = 8.0  # m
@@ -113,7 +119,7 @@ class CollisionFilter:
 
         With `time`, also forget the last actor once its 5 s window is over.
         """
-        self.locations = [p for p in self.locations if _distance(p, ego_position) <= COLLISION_AREA_METRES]
+        self.locations = [p for p in self.locations if _distance(p, ego_position) <= COLLISION_FORGET_METRES]
         if time is not None and time - self.last_time > COLLISION_SAME_ACTOR_SECONDS:
             self.last_actor = None
 
@@ -138,17 +144,24 @@ class CollisionFilter:
 
 
 class TerminationMonitor:
-    """Decides when a route episode ends, with the leaderboard's rules in its order."""
+    """Decides when a route episode ends, with the leaderboard's rules in its order. The route
+    deviation rule is carla_gym's, both halves: farther than 30 m from the route, or more than 30 %
+    of the route length driven farther than 15 m from it. `timeout` is a guard against an episode
+    that never ends (carla_gym has none; docs/deviations.md)."""
 
     def __init__(self, route_length: float, timeout: float) -> None:
         self.route_length = route_length
         self.timeout = timeout
         self.slow_since: float | None = None
+        self.off_route_metres = 0.0
 
     def update(
-        self, time: float, speed: float, progress: float, distance_to_route: float, distance_to_end: float
+        self, time: float, speed: float, progress: float, distance_to_route: float, distance_to_end: float,
+        travelled: float,
     ) -> str | None:
-        """The termination reason at this tick, or None to keep driving."""
+        """The termination reason at this tick (`travelled`: metres driven since the last), or None."""
+        if distance_to_route > OFF_ROUTE_METRES:
+            self.off_route_metres += travelled
         if speed < BLOCKED_SPEED:
             if self.slow_since is None:
                 self.slow_since = time
@@ -156,7 +169,7 @@ class TerminationMonitor:
             self.slow_since = None
         if progress >= COMPLETION_FRACTION * self.route_length and distance_to_end <= COMPLETION_DISTANCE:
             return "route_completed"
-        if distance_to_route > DEVIATION_METRES:
+        if distance_to_route > DEVIATION_METRES or self.off_route_metres > OFF_ROUTE_FRACTION * self.route_length:
             return "route_deviation"
         if self.slow_since is not None and time - self.slow_since >= BLOCKED_SECONDS:
             return "agent_blocked"
@@ -215,7 +228,7 @@ class RouteMetrics:
         self.route_length = route_length
         self.progress = 0.0
         self.metres = 0.0
-        self.outside_metres = 0.0
+        self.outside_progress = 0.0
         self.reward = 0.0
         self.ticks = 0
         self.infractions: list[Infraction] = []
@@ -230,11 +243,13 @@ class RouteMetrics:
         reward: float,
     ) -> None:
         """Accumulate one simulator step; `time` and `position` are accepted for the
-        caller's uniform call but do not enter the scores."""
+        caller's uniform call but do not enter the scores. The outside-lane share is of route
+        progress, as carla_gym's: the route made while outside the lanes (driving off and back
+        makes none)."""
+        if outside_lane:
+            self.outside_progress += max(0.0, progress - self.progress)
         self.progress = max(self.progress, progress)
         self.metres += travelled
-        if outside_lane:
-            self.outside_metres += travelled
         self.reward += reward
         self.ticks += 1
 
@@ -244,9 +259,10 @@ class RouteMetrics:
     def result(self, termination: str) -> dict[str, Any]:
         """Route scores in paper units (0-100 for RC, IP, DS) plus the log to rebuild them."""
         completion = 1.0 if termination == "route_completed" else min(1.0, self.progress / self.route_length)
-        outside = float(np.clip(self.outside_metres / self.route_length, 0.0, 1.0))
+        completed = completion * self.route_length  # m
+        outside = float(np.clip(self.outside_progress / completed, 0.0, 1.0)) if completed > 0 else 0.0
         penalty = infraction_penalty(self.infractions, outside)
-        km = self.metres / 1000.0
+        per_km = max(PER_KM_FLOOR, completed / 1000.0)
         counts = {t: 0 for t in INFRACTION_TYPES}
         for infraction in self.infractions:
             counts[infraction.type] += 1
@@ -256,12 +272,12 @@ class RouteMetrics:
             "driving_score": 100.0 * driving_score(completion, penalty),
             "reward": self.reward,
             "norm_reward": self.reward / self.ticks if self.ticks else 0.0,
-            "km": km,
+            "km": self.metres / 1000.0,  # driven
             "ticks": self.ticks,
             "termination": termination,
             "outside_lane_fraction": outside,
             "infractions": counts,
-            "infractions_per_km": {t: (n / km if km > 0 else 0.0) for t, n in counts.items()},
+            "infractions_per_km": {t: n / per_km for t, n in counts.items()},
             "log": [i.to_dict() for i in self.infractions],
         }
 
@@ -270,7 +286,8 @@ _MEAN_KEYS = ("driving_score", "route_completion", "infraction_penalty", "reward
 
 
 def aggregate(routes: list[dict[str, Any]]) -> dict[str, Any]:
-    """Benchmark numbers over route results, per-km rates averaged per route as MILE does."""
+    """Benchmark numbers over route results, per-km rates averaged per route as MILE's evaluation
+    (carla_gym) does: PER_KM_CONVENTION."""
     if not routes:
         raise ValueError("aggregate() needs at least one route result; got an empty list")
     n = len(routes)
@@ -279,9 +296,7 @@ def aggregate(routes: list[dict[str, Any]]) -> dict[str, Any]:
     summary["km"] = sum(float(r["km"]) for r in routes)
     summary["infractions"] = {t: sum(int(r["infractions"][t]) for r in routes) for t in types}
     summary["infractions_per_km"] = {t: sum(float(r["infractions_per_km"][t]) for r in routes) / n for t in types}
-    summary["per_km_convention"] = (
-        "per-route rate, averaged over routes (MILE / Roach); leaderboard 2.x divides total counts by total km"
-    )
+    summary["per_km_convention"] = PER_KM_CONVENTION
     summary["routes"] = n
     return summary
 

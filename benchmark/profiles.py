@@ -29,6 +29,7 @@ class Profile:
     max_route_length: float | None  # evaluation routes are cut to this length (m)
     kernels: str = "native"  # native | portable: the CPU kernels torch computes with (benchmark.kernels)
     eval_batch: int = 1  # routes driven at once in closed loop, one forward pass per tick for all
+    eval_repeats: int = 1  # each route driven with this many traffic seeds (benchmark.evaluate.closed_loop)
 
 
 def profile_from(cfg: DictConfig) -> Profile:
@@ -42,7 +43,10 @@ def profile_from(cfg: DictConfig) -> Profile:
     batch = typed(int, cfg.eval.get("batch", 1), "eval.batch")
     if batch < 1:
         raise ConfigError(f"eval.batch: routes driven at once, at least 1, got {batch}")
-    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length, kernels, batch)
+    repeats = typed(int, cfg.eval.get("repeats", 1), "eval.repeats")
+    if repeats < 1:
+        raise ConfigError(f"eval.repeats: traffic seeds per route, at least 1, got {repeats}")
+    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length, kernels, batch, repeats)
 
 
 @lru_cache(maxsize=None)

@@ -10,6 +10,7 @@ import pytest
 from benchmark.metrics import (
     INFRACTION_TYPES,
     PENALTY,
+    PER_KM_FLOOR,
     V_MAX,
     CollisionFilter,
     Infraction,
@@ -97,7 +98,8 @@ def test_penalty_reads_json_log() -> None:
 
 def test_route_result_on_hand_log() -> None:
     metrics = RouteMetrics(200.0)
-    # 10 ticks of 10 m; ticks 2 and 3 are outside the lane (20 m = 10 % of the route).
+    # 10 ticks of 10 m driven and 16 m of route made; ticks 2 and 3 are outside the lane: 32 m of
+    # the 160 m completed (20 %; the old rule, metres driven over the route length, gave 10 %).
     for i in range(10):
         metrics.tick(float(i), (10.0 * i, 0.0), 10.0, 16.0 * (i + 1), i in (2, 3), 0.3)
     metrics.tick(10.0, (100.0, 0.0), 0.0, 50.0, False, 0.9)  # progress never goes back
@@ -106,9 +108,9 @@ def test_route_result_on_hand_log() -> None:
     metrics.add(Infraction("red_light", 8.0, (80.0, 0.0)))
     result = metrics.result("timeout")
     assert result["route_completion"] == pytest.approx(80.0)
-    assert result["outside_lane_fraction"] == pytest.approx(0.1)
-    assert result["infraction_penalty"] == pytest.approx(100 * 0.6 * 0.6 * 0.7 * 0.9)
-    assert result["driving_score"] == pytest.approx(100 * 0.8 * 0.6 * 0.6 * 0.7 * 0.9)
+    assert result["outside_lane_fraction"] == pytest.approx(0.2)
+    assert result["infraction_penalty"] == pytest.approx(100 * 0.6 * 0.6 * 0.7 * 0.8)
+    assert result["driving_score"] == pytest.approx(100 * 0.8 * 0.6 * 0.6 * 0.7 * 0.8)
     assert result["km"] == pytest.approx(0.1)
     assert result["ticks"] == 11
     assert result["reward"] == pytest.approx(3.9)
@@ -117,8 +119,9 @@ def test_route_result_on_hand_log() -> None:
     assert set(PENALTY) <= set(result["infractions"])
     assert result["infractions"]["collision_vehicle"] == 2
     assert result["infractions"]["collision_pedestrian"] == 0
-    assert result["infractions_per_km"]["collision_vehicle"] == pytest.approx(20.0)
-    assert result["infractions_per_km"]["red_light"] == pytest.approx(10.0)
+    # per completed route km (0.16 km), not per km driven (0.1 km)
+    assert result["infractions_per_km"]["collision_vehicle"] == pytest.approx(2 / 0.16)
+    assert result["infractions_per_km"]["red_light"] == pytest.approx(1 / 0.16)
     assert len(result["log"]) == 3
 
 
@@ -138,16 +141,50 @@ def test_empty_route_has_zero_rates() -> None:
 
 
 def test_per_km_is_mean_of_route_rates() -> None:
-    short = _route(100.0, 0.5, ["collision_vehicle"])  # 2 per km
-    long = _route(100.0, 4.0, ["collision_vehicle", "collision_vehicle"])  # 0.5 per km
+    short = _route(500.0, 0.6, ["collision_vehicle"])  # 1 per 0.5 completed km: 2
+    long = _route(4000.0, 4.5, ["collision_vehicle", "collision_vehicle"])  # 2 per 4 km: 0.5
     summary = aggregate([short, long])
     assert short["infractions_per_km"]["collision_vehicle"] == pytest.approx(2.0)
     assert long["infractions_per_km"]["collision_vehicle"] == pytest.approx(0.5)
     assert summary["infractions_per_km"]["collision_vehicle"] == pytest.approx(1.25)
     total_over_total = summary["infractions"]["collision_vehicle"] / summary["km"]
-    assert total_over_total == pytest.approx(3 / 4.5)
+    assert total_over_total == pytest.approx(3 / 5.1)
     assert not math.isclose(summary["infractions_per_km"]["collision_vehicle"], total_over_total)
-    assert "averaged over routes" in summary["per_km_convention"]
+    assert "mean over routes" in summary["per_km_convention"]
+
+
+def test_per_km_divides_by_completed_route_km() -> None:
+    """A 1 km route completed at 40 % (0.45 km driven, weaving) with 3 infractions: 3 / 0.4 km."""
+    route = _route(1000.0, 0.45, ["collision_vehicle", "red_light", "collision_vehicle"], progress=400.0)
+    assert route["route_completion"] == pytest.approx(40.0)
+    assert route["infractions_per_km"]["collision_vehicle"] == pytest.approx(2 / 0.4)
+    assert route["infractions_per_km"]["red_light"] == pytest.approx(1 / 0.4)
+    assert not math.isclose(route["infractions_per_km"]["red_light"], 1 / route["km"])  # the old rule: per km driven
+
+
+def test_per_km_floor_on_a_route_barely_started() -> None:
+    route = _route(1000.0, 0.002, ["collision_vehicle"], progress=0.0)
+    assert route["route_completion"] == 0.0
+    assert route["infractions_per_km"]["collision_vehicle"] == pytest.approx(1 / PER_KM_FLOOR)
+
+
+def test_outside_lane_counts_route_progress_not_metres() -> None:
+    """An incomplete route (60 m of 300 m): 50 m in lane, then a drift out of it, 40 m driven while
+    making 10 m of route, and blocked there. 10 / 60 of the completed route is outside (the old
+    rule: 40 m driven / 300 m of route)."""
+    metrics = RouteMetrics(300.0)
+    progress = 0.0
+    for i in range(10):  # in lane: 5 m of route a tick
+        progress += 5.0
+        metrics.tick(float(i), (progress, 0.0), 5.0, progress, False, 0.0)
+    for i in range(8):  # drifting, weaving: 5 m driven, 1.25 m of route a tick
+        progress += 1.25
+        metrics.tick(10.0 + i, (progress, 3.0), 5.0, progress, True, 0.0)
+    result = metrics.result("agent_blocked")
+    assert result["route_completion"] == pytest.approx(20.0)
+    assert result["outside_lane_fraction"] == pytest.approx(10.0 / 60.0)
+    assert not math.isclose(result["outside_lane_fraction"], 40.0 / 300.0)
+    assert result["infraction_penalty"] == pytest.approx(100 * (1 - 10.0 / 60.0))
 
 
 def test_aggregate_means_and_sums() -> None:
@@ -180,7 +217,7 @@ def test_recompute_matches_result_from_json() -> None:
     rebuilt = recompute(result)
     assert rebuilt["infraction_penalty"] == pytest.approx(result["infraction_penalty"])
     assert rebuilt["driving_score"] == pytest.approx(result["driving_score"])
-    assert rebuilt["driving_score"] == pytest.approx(100 * 0.7 * 0.65 * 0.8 * (1 - 21.0 / 300.0))
+    assert rebuilt["driving_score"] == pytest.approx(100 * 0.7 * 0.65 * 0.8 * (1 - 21.0 / 210.0))
 
 
 # --- Roach reward -------------------------------------------------------------
@@ -230,47 +267,57 @@ def test_step_reward_small_steer_change_and_wrap() -> None:
 
 def test_route_completed_needs_progress_and_end_distance() -> None:
     monitor = TerminationMonitor(route_length=100.0, timeout=60.0)
-    assert monitor.update(1.0, 5.0, 99.0, 0.5, 10.5) is None
-    assert monitor.update(2.0, 5.0, 98.9, 0.5, 5.0) is None
-    assert monitor.update(3.0, 5.0, 99.0, 0.5, 10.0) == "route_completed"
+    assert monitor.update(1.0, 5.0, 99.0, 0.5, 10.5, 1.0) is None
+    assert monitor.update(2.0, 5.0, 98.9, 0.5, 5.0, 1.0) is None
+    assert monitor.update(3.0, 5.0, 99.0, 0.5, 10.0, 1.0) == "route_completed"
 
 
 def test_route_deviation() -> None:
     monitor = TerminationMonitor(100.0, 60.0)
-    assert monitor.update(1.0, 5.0, 10.0, 30.0, 90.0) is None
-    assert monitor.update(2.0, 5.0, 10.0, 30.1, 90.0) == "route_deviation"
+    assert monitor.update(1.0, 5.0, 10.0, 30.0, 90.0, 1.0) is None
+    assert monitor.update(2.0, 5.0, 10.0, 30.1, 90.0, 1.0) == "route_deviation"
+
+
+def test_cumulative_route_deviation() -> None:
+    """A car circling 20 m from its route never crosses the 30 m rule, but after more than 30 % of
+    the route's 100 m driven beyond 15 m from it the route ends."""
+    monitor = TerminationMonitor(100.0, 1000.0)
+    for i in range(6):  # 30 m driven at 20 m: not more than 30 %
+        assert monitor.update(float(i), 5.0, 10.0, 20.0, 90.0, 5.0) is None
+    assert monitor.update(6.0, 5.0, 10.0, 14.0, 90.0, 5.0) is None  # within 15 m: does not count
+    assert monitor.update(7.0, 5.0, 10.0, 20.0, 90.0, 5.0) == "route_deviation"
 
 
 def test_agent_blocked_after_90_s_from_first_slow_tick() -> None:
     monitor = TerminationMonitor(100.0, 1000.0)
-    assert monitor.update(10.0, 0.05, 10.0, 0.0, 90.0) is None
-    assert monitor.update(99.9, 0.0, 10.0, 0.0, 90.0) is None
-    assert monitor.update(100.0, 0.0, 10.0, 0.0, 90.0) == "agent_blocked"
+    assert monitor.update(10.0, 0.05, 10.0, 0.0, 90.0, 1.0) is None
+    assert monitor.update(99.9, 0.0, 10.0, 0.0, 90.0, 1.0) is None
+    assert monitor.update(100.0, 0.0, 10.0, 0.0, 90.0, 1.0) == "agent_blocked"
 
 
 def test_agent_blocked_resets_on_moving_tick() -> None:
     monitor = TerminationMonitor(100.0, 1000.0)
-    monitor.update(0.0, 0.0, 10.0, 0.0, 90.0)
-    assert monitor.update(50.0, 0.1, 10.0, 0.0, 90.0) is None  # 0.1 m/s is moving
-    assert monitor.update(60.0, 0.0, 10.0, 0.0, 90.0) is None
-    assert monitor.update(149.0, 0.0, 10.0, 0.0, 90.0) is None
-    assert monitor.update(150.0, 0.0, 10.0, 0.0, 90.0) == "agent_blocked"
+    monitor.update(0.0, 0.0, 10.0, 0.0, 90.0, 1.0)
+    assert monitor.update(50.0, 0.1, 10.0, 0.0, 90.0, 1.0) is None  # 0.1 m/s is moving
+    assert monitor.update(60.0, 0.0, 10.0, 0.0, 90.0, 1.0) is None
+    assert monitor.update(149.0, 0.0, 10.0, 0.0, 90.0, 1.0) is None
+    assert monitor.update(150.0, 0.0, 10.0, 0.0, 90.0, 1.0) == "agent_blocked"
 
 
 def test_timeout() -> None:
     monitor = TerminationMonitor(100.0, 60.0)
-    assert monitor.update(59.9, 5.0, 10.0, 0.0, 90.0) is None
-    assert monitor.update(60.0, 5.0, 10.0, 0.0, 90.0) == "timeout"
+    assert monitor.update(59.9, 5.0, 10.0, 0.0, 90.0, 1.0) is None
+    assert monitor.update(60.0, 5.0, 10.0, 0.0, 90.0, 1.0) == "timeout"
 
 
 def test_termination_order() -> None:
     monitor = TerminationMonitor(100.0, 60.0)
-    monitor.update(0.0, 0.0, 0.0, 0.0, 100.0)
+    monitor.update(0.0, 0.0, 0.0, 0.0, 100.0, 1.0)
     # Everything true at once: completion wins, then deviation, then blocked, then timeout.
-    assert monitor.update(95.0, 0.0, 100.0, 31.0, 0.0) == "route_completed"
-    assert monitor.update(96.0, 0.0, 50.0, 31.0, 50.0) == "route_deviation"
-    assert monitor.update(97.0, 0.0, 50.0, 0.0, 50.0) == "agent_blocked"
-    assert monitor.update(98.0, 5.0, 50.0, 0.0, 50.0) == "timeout"
+    assert monitor.update(95.0, 0.0, 100.0, 31.0, 0.0, 1.0) == "route_completed"
+    assert monitor.update(96.0, 0.0, 50.0, 31.0, 50.0, 1.0) == "route_deviation"
+    assert monitor.update(97.0, 0.0, 50.0, 0.0, 50.0, 1.0) == "agent_blocked"
+    assert monitor.update(98.0, 5.0, 50.0, 0.0, 50.0, 1.0) == "timeout"
 
 
 # --- collision de-duplication -------------------------------------------------
@@ -299,17 +346,20 @@ def test_area_rule_and_forgetting_after_moving_away() -> None:
     # Static objects never arm the same-actor rule, but the 3 m area still holds.
     assert not collisions.register(None, (3.0, 0.0), 10.0, (2.5, 0.0))
     assert not collisions.register(9, (3.0, 0.0), 10.0, (0.0, 3.0))
-    collisions.update((3.1, 0.0))  # left the area: location forgotten
+    collisions.update((4.0, 0.0))  # 4 m away: the spot is kept until 5 m (MAX_AREA_OF_COLLISION)
+    assert collisions.locations == [(0.0, 0.0)]
+    assert not collisions.register(9, (1.0, 0.0), 11.0, (2.0, 0.0))  # back within 3 m of it: the same collision
+    collisions.update((5.1, 0.0))  # left the area: location forgotten
     assert collisions.locations == []
-    assert collisions.register(9, (1.0, 0.0), 11.0, (0.0, 0.0))  # back at the same spot, counts again
+    assert collisions.register(9, (1.0, 0.0), 12.0, (0.0, 0.0))  # back at the same spot, counts again
 
 
 def test_register_forgets_before_deciding() -> None:
     collisions = CollisionFilter()
     assert collisions.register(1, (0.0, 0.0), 0.0, (0.0, 0.0))
     # No update() between the two: register itself drops the far location first.
-    assert collisions.register(2, (4.0, 0.0), 0.5, (4.0, 0.0))
-    assert collisions.locations == [(4.0, 0.0)]
+    assert collisions.register(2, (6.0, 0.0), 0.5, (6.0, 0.0))
+    assert collisions.locations == [(6.0, 0.0)]
 
 
 def test_collision_sides_split_rear_endings_from_being_hit():

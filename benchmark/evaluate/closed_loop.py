@@ -7,7 +7,11 @@ agent runs one forward pass for all its routes. Each route keeps its own world, 
 driven alone; a slot that finishes its route takes the next one. A learned agent's network
 always runs at batch `slots`, idle slots padded, so a route's record does not depend on which
 routes share its batch (tests/test_train.py, tests/test_baselines.py), only on the batch size, which the
-evaluation's key names (benchmark/specs/plan.py)."""
+evaluation's key names (benchmark/specs/plan.py).
+
+Evaluation repeats (the paper evaluates each model three times): each route is driven `repeats`
+times, repeat r in the traffic of seed `traffic_seed(seed, r)`; repeat 0 is the evaluation's own
+seed. The agent and its noise keep the evaluation's seed, so repeats differ by traffic alone."""
 
 from __future__ import annotations
 
@@ -22,11 +26,18 @@ from benchmark import ENV_ID, metrics
 from benchmark.evaluate.video import RouteVideo, VideoConfig
 from benchmark.profiles import Profile
 
+REPEAT_SEED_STRIDE = 1000  # repeat r drives in the traffic of seed + 1000 r: apart from every training seed
+
+
+def traffic_seed(seed: int, repeat: int) -> int:
+    return seed + REPEAT_SEED_STRIDE * repeat
+
 
 @dataclass
 class _Drive:
-    position: int  # in the list of routes
+    position: int  # in the list of (repeat, route) drives
     route: int
+    repeat: int
     env: Any
     obs: dict
     start: float
@@ -36,27 +47,30 @@ class _Drive:
 
 def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, routes: list[int], seed: int,
                  profile: Profile, progress: Callable[[dict], None] | None = None, batch: int | None = None,
-                 video: VideoConfig | None = None) -> dict:
-    """Drive every route to its end, `batch` at once (default: the profile's eval.batch);
-    `make_agent(slots)` builds the agent. Returns the aggregate and the per-route results (the
-    order of `routes`); `progress` gets each route's result in that order. With `video`, each
-    route's clip goes to video.folder (benchmark/evaluate/video.py) and its result names it."""
+                 video: VideoConfig | None = None, repeats: int = 1) -> dict:
+    """Drive every route to its end `repeats` times, `batch` at once (default: the profile's
+    eval.batch); `make_agent(slots)` builds the agent. Returns the aggregate and the per-route
+    results (repeat 0's routes in the order of `routes`, then repeat 1's, ...); `progress` gets each
+    result in that order. With `video`, each drive's clip goes to video.folder
+    (benchmark/evaluate/video.py) and its result names it."""
     slots = batch or profile.eval_batch
     agent = make_agent(slots)
-    pending, driving = list(enumerate(routes)), [None] * slots
+    drives = [(repeat, route) for repeat in range(repeats) for route in routes]
+    pending, driving = [(i, *d) for i, d in enumerate(drives)], [None] * slots
     done: dict[int, dict] = {}
     shown = 0
     while pending or any(driving):
         for k in range(slots):
             if driving[k] is None and pending:
-                position, route = pending.pop(0)
-                env = gym.make(ENV_ID, town=town, weather=weather, route=route, seed=seed, world=profile.world,
+                position, repeat, route = pending.pop(0)
+                traffic = traffic_seed(seed, repeat)
+                env = gym.make(ENV_ID, town=town, weather=weather, route=route, seed=traffic, world=profile.world,
                                max_route_length=profile.max_route_length, sensors=agent.sensors)
-                obs, _ = env.reset(seed=seed)
+                obs, _ = env.reset(seed=traffic)
                 agent.reset(k)
-                driving[k] = _Drive(position, route, env, obs, time.perf_counter())
+                driving[k] = _Drive(position, route, repeat, env, obs, time.perf_counter())
                 if video is not None:
-                    name = f"{Path(town).stem}_{weather}_seed{seed}_route{route}.mp4"
+                    name = f"{Path(town).stem}_{weather}_seed{traffic}_route{route}.mp4"
                     driving[k].video = RouteVideo(video, Path(video.folder) / name, env.unwrapped.road_map,
                                                   profile.sensors.camera, profile.sensors.bev, profile.world.policy_hz)
         actions = agent.act([d.obs if d else None for d in driving], [d.env.unwrapped if d else None for d in driving])
@@ -71,7 +85,7 @@ def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, rout
                             bool(getattr(agent, "imagining", [False] * slots)[k]))
             if terminated or truncated:
                 result = info["route"]
-                result.update(town=town, weather=weather, seed=seed, steps=d.steps,
+                result.update(town=town, weather=weather, seed=seed, repeat=d.repeat, steps=d.steps,
                               wall_seconds=round(time.perf_counter() - d.start, 3))
                 if hasattr(agent, "summary"):
                     result.update(agent.summary(k))
@@ -80,10 +94,10 @@ def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, rout
                     result["video"] = str(kept) if kept else None
                 done[d.position] = result
                 driving[k] = None
-        while progress and shown < len(routes) and shown in done:
+        while progress and shown < len(drives) and shown in done:
             progress(done[shown])
             shown += 1
-    results = [done[i] for i in range(len(routes))]
+    results = [done[i] for i in range(len(drives))]
     summary = metrics.aggregate(results)
     # Background traffic must be credible: the share of routes where NPCs crashed among themselves.
     summary["npc_collision_routes"] = sum(r["npc_collisions"] > 0 for r in results) / len(results)

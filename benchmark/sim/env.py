@@ -111,10 +111,11 @@ class UrbanDrivingEnv(gym.Env):
             logged.append(inf.to_dict())
         outside = not self.road_map.in_lane(ego.position, ego.heading)
         terms = self.reward_terms(float(np.asarray(action)[1]))
-        self.metrics.tick(w.time, tuple(ego.position), float(np.linalg.norm(ego.position - before)),
-                          self.progress, outside, terms["total"])
+        travelled = float(np.linalg.norm(ego.position - before))
+        self.metrics.tick(w.time, tuple(ego.position), travelled, self.progress, outside, terms["total"])
         end = self.plan.reference.position(self.plan.length, 0)
-        reason = self.termination.update(w.time, ego.speed, self.progress, dist, float(np.linalg.norm(ego.position - end)))
+        reason = self.termination.update(w.time, ego.speed, self.progress, dist, float(np.linalg.norm(ego.position - end)),
+                                         travelled)
         info = {"events": logged, "reward_terms": terms, "progress": self.progress, "outside_lane": outside,
                 "npc_collisions": w.npc_collisions}
         if reason is not None:

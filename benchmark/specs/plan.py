@@ -20,6 +20,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from benchmark.config import ConfigError, compose
+from benchmark.metrics import SCORING_VERSION
 from benchmark.profiles import profile_from
 from benchmark.sim.town import TownError
 from benchmark.specs.schema import Spec, SpecError, Variant
@@ -77,7 +78,7 @@ def config_hash(config: dict, data_key: str) -> str:
     """The hash of a resolved config (a plain dict) without where and how it runs, and of the
     key of the data it trains on."""
     kept = {k: v for k, v in config.items() if k not in NOT_HASHED}
-    kept["eval"] = {k: v for k, v in kept.get("eval", {}).items() if k != "batch"}  # how evaluations drive, not what trains
+    kept["eval"] = {k: v for k, v in kept.get("eval", {}).items() if k not in ("batch", "repeats")}  # how evaluations drive, not what trains
     return digest({"config": kept, "data": data_key})
 
 
@@ -90,8 +91,10 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
     weathers = list(spec.eval.weathers)[: limits.get("weathers") or None]
     settings = [{"town": s.town, "routes": _routes(s.town, s.routes, limits.get("routes"))} for s in spec.eval.settings]
     # Routes driven at once change a learned agent's floats (its batch's kernels), so an evaluation's
-    # key names its batch; one route at a time, the first way of driving, goes unnamed.
-    batch = {"batch": limits["batch"]} if limits.get("batch", 1) != 1 else {}
+    # key names its batch; one route at a time, the first way of driving, goes unnamed. Likewise its
+    # repeats (traffic seeds per route), and always the scoring rules' version.
+    driving = {k: limits[k] for k in ("batch", "repeats") if limits.get(k, 1) != 1}
+    driving["scoring"] = SCORING_VERSION
     collect: dict[str, Unit] = {}
     train: list[Unit] = []
     evaluate: list[Unit] = []
@@ -100,7 +103,7 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
             if variant.agent != "model":
                 for weather in weathers:
                     ev = {"agent": variant.agent, "settings": settings, "weather": weather, "seed": seed,
-                          "profile": profile, "mode": None, "imagination_ratio": 0.0, **batch,
+                          "profile": profile, "mode": None, "imagination_ratio": 0.0, **driving,
                           **({"kwargs": dict(variant.agent_kwargs)} if variant.agent_kwargs else {})}
                     evaluate.append(Unit("evaluate", digest(ev), f"evaluate {variant.name} seed {seed} {weather}",
                                          {**ev, "variant": variant.name}))
@@ -118,7 +121,7 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
                     for weather in weathers:
                         ev = {"train": key, "settings": settings, "weather": weather, "seed": seed, "mode": mode,
                               "imagination_ratio": ratio, "noise": spec.eval.noise, "bev_iou": spec.eval.bev_iou,
-                              "profile": profile, **batch}
+                              "profile": profile, **driving}
                         evaluate.append(Unit("evaluate", digest(ev),
                                              f"evaluate {variant.name} seed {seed} {mode} r={ratio:g} {weather}",
                                              {**ev, "variant": variant.name}, (f"train-{key}",)))

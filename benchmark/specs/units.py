@@ -190,7 +190,7 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     routes = []
     for setting in p["settings"]:
         routes += drive_routes(make_agent, setting["town"], p["weather"], setting["routes"], p["seed"], profile,
-                               batch=p.get("batch", 1), video=video)["routes"]
+                               batch=p.get("batch", 1), video=video, repeats=p.get("repeats", 1))["routes"]
     return {"metrics": route_metrics(routes), "routes": [_brief(r) for r in routes], **extra}
 
 
@@ -208,7 +208,7 @@ def route_metrics(routes: list[dict]) -> dict:
 
 
 def _brief(route: dict) -> dict:
-    keep = ("town", "route", "weather", "seed", *SCORES, "km", "termination", "infractions", "wall_seconds")
+    keep = ("town", "route", "weather", "seed", "repeat", *SCORES, "km", "termination", "infractions", "wall_seconds")
     return {k: route[k] for k in keep if k in route}
 
 

@@ -2,4 +2,5 @@
 max_route_length: 250.0
 routes: 2
 weathers: 2
-batch: 1  # routes driven at once, one forward pass per tick for all (one route at a time: the committed ci records were driven so; benchmark/evaluate/closed_loop.py)
+batch: 4  # drives at once, one forward pass per tick for all (a weather's 2 routes x 2 repeats in one batch; benchmark/evaluate/closed_loop.py)
+repeats: 2  # traffic seeds per route: each evaluation drives every route this many times (the paper evaluates three times)

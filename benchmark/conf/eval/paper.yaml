@@ -2,4 +2,5 @@
 max_route_length: null
 routes: null
 weathers: null
-batch: 10  # routes driven at once, one forward pass per tick for all (the 10 Town05 test routes of one weather in one batch; benchmark/evaluate/closed_loop.py)
+batch: 10  # drives at once, one forward pass per tick for all (the 10 Town05 test routes of one weather and repeat in one batch; benchmark/evaluate/closed_loop.py)
+repeats: 3  # traffic seeds per route: each evaluation drives every route this many times (the paper evaluates three times)
