@@ -1,18 +1,19 @@
-# Tables 4 and 5: the camera's resolution (each with the paper's crop, scaled), its driving
-# scores and its infractions per km. Each resolution collects its own data set.
+# Tables 4 and 5: the camera's resolution, its driving scores and its infractions per km. Each
+# resolution keeps the paper's crop, scaled (the sensors configs derive it from height and width:
+# benchmark/config.py, mile_crop), and collects its own data set.
 spec: resolution
 version: 1
 reproduces: Tables 4 and 5
 description: MILE trained and driven at four image resolutions.
 variants:
   - {name: res_75x120, label: 75x120,
-     overrides: [sensors.camera.height=75, sensors.camera.width=120, "sensors.camera.crop=[8,17,112,57]"]}
+     overrides: [sensors.camera.height=75, sensors.camera.width=120]}
   - {name: res_150x240, label: 150x240,
-     overrides: [sensors.camera.height=150, sensors.camera.width=240, "sensors.camera.crop=[16,34,224,114]"]}
+     overrides: [sensors.camera.height=150, sensors.camera.width=240]}
   - {name: res_300x480, label: 300x480,
-     overrides: [sensors.camera.height=300, sensors.camera.width=480, "sensors.camera.crop=[32,69,448,229]"]}
+     overrides: [sensors.camera.height=300, sensors.camera.width=480]}
   - {name: res_600x960, label: 600x960,
-     overrides: [sensors.camera.height=600, sensors.camera.width=960, "sensors.camera.crop=[64,138,896,458]"]}
+     overrides: [sensors.camera.height=600, sensors.camera.width=960]}
   - {name: expert, label: Expert, agent: expert}
 seeds: [0, 1, 2]
 eval:

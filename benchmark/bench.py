@@ -159,7 +159,7 @@ def bench_collect(profile_name: str, episodes: int, frames: int) -> None:
     import tempfile
     from dataclasses import replace
 
-    from benchmark.data.collect import collect
+    from benchmark.data.collection import collect
 
     cfg = replace(get_profile(profile_name).data, episodes=episodes, frames=frames)
     print(f"collect benchmark, profile {profile_name} sensors, {episodes} episodes x {frames} frames")
@@ -249,7 +249,7 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
 
     import torch
 
-    from benchmark.data.collect import collect
+    from benchmark.data.collection import collect
     from benchmark.data.dataset import SequenceDataset
     from benchmark.train.breakdown import breakdown, table
     from benchmark.train.loop import collate, data_needs, optimizer_for, resolve_precision

@@ -1,5 +1,5 @@
 """python -m benchmark.collect --profile {ci,small,paper} --out DIR [--workers N]: expert data
-(see benchmark.data.collect)."""
+(see benchmark.data.collection)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pathlib import Path
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 from benchmark.cli import add_profile  # noqa: E402
-from benchmark.data.collect import collect, write_manifest  # noqa: E402
+from benchmark.data.collection import collect, write_manifest  # noqa: E402
 from benchmark.profiles import get_profile  # noqa: E402
 from benchmark.sim.town import TownError  # noqa: E402
 

@@ -22,6 +22,18 @@ class ConfigError(ValueError):
     """A config value that does not fit its dataclass; the message names the key."""
 
 
+def mile_crop(height: int, width: int) -> tuple[int, int, int, int]:
+    """MILE's crop (64, 138, 896, 458) of its 600 x 960 image (left, top, right, bottom), scaled
+    to another full size. The sensors configs derive their crop with it, `${mile_crop:${.height},${.width}}`,
+    so that a new height and width (Table 4's resolutions) bring their crop along."""
+    sy, sx = height / 600, width / 960
+    return int(64 * sx), int(138 * sy), int(896 * sx), int(458 * sy)
+
+
+OmegaConf.register_new_resolver("mile_crop", lambda height, width: list(mile_crop(int(height), int(width))),
+                                replace=True)
+
+
 def read_yaml(path: Path, error: type[Exception], name: str) -> Any:
     """A YAML file's data (a town, a spec); `error` (its one line starting with `name`) says where
     parsing stopped, or that the file is not YAML text."""

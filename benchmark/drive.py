@@ -144,7 +144,7 @@ def main(argv: list[str] | None = None) -> int:
     agg = out["aggregate"]
     print(f"{'mean':>6} " + " ".join(f"{agg[c]:>18.3f}" for c in COLUMNS))
     if "inference_hz" in agg:
-        print(f"model inference: {agg['inference_hz']:.1f} Hz" + (f", BEV IoU {agg['bev_iou']:.3f}" if "bev_iou" in agg else ""))
+        print(f"model inference: {agg['inference_hz']:.1f} Hz" + (f", BEV IoU {agg['bev_iou']:.1f} %" if "bev_iou" in agg else ""))
     print("infractions:", {k: v for k, v in agg["infractions"].items() if v},
           f"| routes with NPC-NPC collisions: {100 * agg['npc_collision_routes']:.0f} %")
     print("infractions per km (" + agg["per_km_convention"] + "):",

@@ -1,10 +1,12 @@
 """Driving metrics of MILE's closed-loop evaluation, rebuilt without CARLA.
 
-Scores follow the CARLA leaderboard 1.0 (driving_score = route_completion x
-infraction_penalty), collisions are de-duplicated as its CollisionTest does,
-episodes end on its termination rules (with MILE's 90 s blocked limit), and the
-per-step reward is Roach's, the one MILE reports.  Only numpy and the standard
-library are imported so scores can be recomputed from a JSON log anywhere.
+Scores are computed as MILE's evaluation computed them, Roach's carla_gym on the CARLA
+leaderboard 1.0 (driving_score = route_completion x infraction_penalty): the outside-lane share
+of the completed route in the penalty, per-km rates by completed route km, collisions
+de-duplicated as CARLA's CollisionTest does, episodes ended by its termination rules (with
+MILE's 90 s blocked limit and carla_gym's two route deviation rules), and the per-step reward
+is Roach's, the one MILE reports.  Only numpy and the standard library are imported so scores
+can be recomputed from a JSON log anywhere.
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ from functools import lru_cache
 from omegaconf import DictConfig
 
 from benchmark.config import CONF_DIR, ConfigError, build, compose, typed
-from benchmark.data.collect import DataConfig
+from benchmark.data.collection import DataConfig
 from benchmark.kernels import KERNELS
 from benchmark.sensors.suite import SensorConfig
 from benchmark.sim.town import TownError, unknown

@@ -181,7 +181,7 @@ def _duration(seconds: float) -> str:
 def render(plan, results: Path, out: Path, partial: bool) -> int:
     """Aggregate and render; refuses (1) when evaluations are missing, unless `partial`."""
     from benchmark.report.frame import frame_from_records, routes_from_records
-    from benchmark.report.render import render_spec
+    from benchmark.report.outputs import render_spec
     from benchmark.specs.paths import REFERENCE_DIR
 
     frame, missing = frame_from_records(plan, results)

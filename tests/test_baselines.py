@@ -14,7 +14,7 @@ import torch
 
 from benchmark import ENV_ID
 from benchmark.config import compose
-from benchmark.data.collect import PulseNoise, collect
+from benchmark.data.collection import PulseNoise, collect
 from benchmark.evaluate.agents import load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
 from benchmark.evaluate.closed_loop import drive_route, drive_routes

@@ -33,7 +33,7 @@ def test_a_row_equal_to_the_reference_is_not_told_apart():
     s = stats_of(routes({"mile": mile, "copy": mile.copy()}))["copy"]
     assert s["diff"] == 0 and s["diff_low"] <= 0 <= s["diff_high"] and s["told_apart"] is False
     assert s["p_improvement"] == pytest.approx(0.5)
-    assert s["n"] == 30 and s["seeds"] == 3 and s["strata"] == 10 and s["repeats"] == 1
+    assert s["n"] == 30 and s["seeds"] == 3 and s["strata"] == 10 and s["routes"] == 10 and s["repeats"] == 1
     assert s["mean"] == pytest.approx(mile.mean()) and s["mean_low"] < s["mean"] < s["mean_high"]
 
 
@@ -68,4 +68,23 @@ def test_the_noise_floor_states_the_seed_spread_and_what_the_table_can_detect():
     # about 1.96 sqrt(2) times the standard error of a mean of 3 runs per route
     se = np.sqrt(np.mean(mile.var(axis=0, ddof=0)) / 3 / 10)
     assert 0.5 * 1.96 * np.sqrt(2) * se < floor.detectable < 2 * 1.96 * np.sqrt(2) * se
-    assert floor.n == "3 seeds x 10 routes and weathers x 1 repeat(s)"
+    assert floor.n == "3 seeds x 10 routes x 1 weather x 1 repeat"
+
+
+def test_the_difference_pairs_runs_of_the_same_traffic():
+    """Runs vary by +-20 with their traffic (seed and repeat) while a row is 2 better than MILE in
+    each: paired by traffic the difference is told apart; the runs' spread alone would hide it."""
+    rng = np.random.default_rng(3)
+    traffic = rng.uniform(-20, 20, (3, 2, 4))  # seeds x repeats x routes
+    rows = []
+    for variant, shift in (("mile", 0.0), ("better", 2.0)):
+        for seed in range(3):
+            for repeat in range(2):
+                for route in range(4):
+                    rows.append({"variant": variant, "mode": "recurrent", "seed": seed, "repeat": repeat,
+                                 "town": "Town05", "route": f"r{route}", "weather": "WetSunset",
+                                 "driving_score": 50.0 + traffic[seed, repeat, route] + shift})
+    s = stats_of(pd.DataFrame(rows))["better"]
+    assert s["diff"] == pytest.approx(2.0) and s["diff_low"] == pytest.approx(2.0) and s["told_apart"] is True
+    assert s["mean_low"] < 52.0 + traffic.mean() < s["mean_high"]  # the row's own interval is wide
+    assert s["mean_high"] - s["mean_low"] > 4.0

@@ -242,3 +242,18 @@ def test_low_resolution_loses_small_lights(town05):
                                                        labels=True)
         sizes.append(int((labels == LABEL_TRAFFIC_LIGHT).sum()))
     assert sizes[0] > 20 and sizes[1] < 6
+
+
+def test_a_new_resolution_brings_the_papers_crop_along():
+    """The sensors configs derive the crop from height and width (Table 4's variants set only those)."""
+    from omegaconf import OmegaConf
+
+    from benchmark.config import compose
+    from benchmark.profiles import profile_from
+
+    for overrides, crop in (([], (8, 17, 112, 57)), (["sensors.camera.height=150", "sensors.camera.width=240"], SMALL.crop),
+                            (["sensors.camera.height=600", "sensors.camera.width=960"], CameraConfig().crop)):
+        cfg = compose(["profile=ci", *overrides])
+        assert tuple(OmegaConf.to_container(cfg, resolve=True)["sensors"]["camera"]["crop"]) == crop
+        assert profile_from(cfg).sensors.camera == CameraConfig.at_resolution(cfg.sensors.camera.height,
+                                                                               cfg.sensors.camera.width)

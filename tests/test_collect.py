@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 import torch
 
-from benchmark.data.collect import collect
+from benchmark.data.collection import collect
 from benchmark.data.dataset import PREVIOUS_ACTION, SequenceDataset, ShardError, load_shard
 from benchmark.profiles import get_profile
 
 TINY = replace(get_profile("ci").data, episodes=4, frames=25)
-RUN = ("import sys; from dataclasses import replace; from benchmark.data.collect import collect; "
+RUN = ("import sys; from dataclasses import replace; from benchmark.data.collection import collect; "
        "from benchmark.profiles import get_profile; "
        "collect(replace(get_profile('ci').data, episodes=4, frames=25), sys.argv[1], workers=1, quiet=True)")
 
@@ -109,7 +109,7 @@ def test_perturbations_are_executed_and_not_labelled_and_the_committed_records_n
 
 
 def test_labels_counts_braking_and_going_at_standstill(tmp_path, capsys):
-    from benchmark import labels
+    from benchmark.diagnostics import labels
 
     for r, (speed, accel) in enumerate([([0.0, 0.05, 0.0, 3.0], [-1.0, -0.5, 0.4, -2.0]),
                                         ([0.0, 0.0], [0.2, 0.0])], start=1):

@@ -52,3 +52,32 @@ def test_gym_make_and_json(tmp_path):
     assert set(result["aggregate"]) >= {"driving_score", "route_completion", "infraction_penalty", "reward",
                                          "norm_reward", "km", "infractions", "infractions_per_km"}
     assert result["routes"][0]["log"] == [] or "type" in result["routes"][0]["log"][0]
+
+
+def test_repeats_and_the_per_km_rule_of_every_route(tmp_path, capsys):
+    """Each route driven twice: repeat 0 in the seed's own traffic (the drive of one repeat), repeat
+    1 in another's; every per-km rate is count / completed route km (RC x length, at least 1 m)
+    and the aggregate is the routes' mean."""
+    once, twice = tmp_path / "once.json", tmp_path / "twice.json"
+    common = ["--agent", "lane_keeper", "--town", "Town05", "--routes", "0,1", "--profile", "ci", "--seed", "3"]
+    assert drive.main([*common, "--json", str(once)]) == 0
+    assert drive.main([*common, "--repeats", "2", "--batch", "3", "--json", str(twice)]) == 0
+    assert "r0/1" in capsys.readouterr().out
+    first, both = json.loads(once.read_text())["routes"], json.loads(twice.read_text())
+    routes = both["routes"]
+    assert [(r["route"], r["repeat"]) for r in routes] == [("r0", 0), ("r1", 0), ("r0", 1), ("r1", 1)]
+    timing = ("wall_seconds", "steps_per_second")
+    strip = lambda r: {k: v for k, v in r.items() if k not in (*timing, "repeat")}  # noqa: E731
+    assert [strip(r) for r in routes[:2]] == [strip(r) for r in first]
+    assert routes[2]["reward"] != routes[0]["reward"] and routes[2]["seed"] == 3  # other traffic, same seed's record
+    counted = 0
+    for r in routes:
+        completed_km = max(0.001, r["route_completion"] / 100 * r["route_length"] / 1000)
+        for kind, n in r["infractions"].items():
+            assert r["infractions_per_km"][kind] == pytest.approx(n / completed_km)
+            counted += n
+    assert counted > 0  # the lane keeper runs lights: the rule was exercised
+    agg = both["aggregate"]
+    for kind in agg["infractions_per_km"]:
+        assert agg["infractions_per_km"][kind] == pytest.approx(sum(r["infractions_per_km"][kind] for r in routes) / 4)
+    assert "completed route km" in agg["per_km_convention"]

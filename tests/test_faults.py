@@ -24,7 +24,7 @@ import yaml
 
 from benchmark import drive, run
 from benchmark.config import compose
-from benchmark.data.collect import collect
+from benchmark.data.collection import collect
 from benchmark.data.dataset import SequenceDataset, ShardError
 from benchmark.evaluate.agents import load_checkpoint
 from benchmark.models import mile
@@ -426,8 +426,8 @@ def test_bad_drive_arguments_exit_2_naming_what_is_allowed(tmp_path, monkeypatch
     (["train.steps=5"], "train.steps=5: training phase 1 of 1 would have 5 steps"),
     (["model=lbc", "train.steps=10"], "training phase 1 of 2 would have 5 steps, whose warm-up"),
     (["train.pct_start=1"], "train.pct_start"),
-    (["sensors.camera.height=40"], "sensors.camera.crop: [8, 17, 112, 57] (left, top, right, bottom) does not lie in "
-                                   "the 40 x 120 image"),
+    (["sensors.camera.height=40", "sensors.camera.crop=[8,17,112,57]"],
+     "sensors.camera.crop: [8, 17, 112, 57] (left, top, right, bottom) does not lie in the 40 x 120 image"),
 ])
 def test_bad_train_arguments_exit_2_naming_the_key_and_what_is_allowed(tmp_path, data_root, capsys, argv, message):
     """The train CLI should answer as the runner does: exit 2, naming the key and what it allows,

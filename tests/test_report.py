@@ -12,7 +12,7 @@ import pytest
 from scipy import stats as scipy_stats
 
 from benchmark.report.reference import load_reference, reference_summary
-from benchmark.report.render import render_spec
+from benchmark.report.outputs import render_spec
 from benchmark.report.stats import summarise
 from benchmark.report.tables import best_rows, compare, compare_markdown, escape_latex, latex, markdown
 from benchmark.specs.schema import validate
@@ -202,7 +202,7 @@ def test_render_spec_writes_the_table_its_comparison_and_the_breakdown(tmp_path)
     paths = render_spec(spec, frame, out, tmp_path)
     expected = {f"table2{s}" for s in (".tex", ".md", ".csv", "_paper_vs_ours.tex", "_paper_vs_ours.md",
                                        "_paper_vs_ours.csv")}
-    expected |= {f"table5{s}" for s in (".tex", ".md", ".csv", ".png", ".pdf")}
+    expected |= {f"table5{s}" for s in (".tex", ".md", ".csv", ".png", ".pdf", "_plotted.csv")}
     assert written_names(paths, out) == expected
     tex = (out / "table2.tex").read_text()
     assert all(rule in tex for rule in (r"\toprule", r"\midrule", r"\bottomrule"))
@@ -245,8 +245,49 @@ def test_render_spec_plots_with_the_paper_overlaid(tmp_path, render, modes, rati
     out = tmp_path / "out"
     names = written_names(render_spec(spec, frame, out, tmp_path), out)
     stem = render["name"]
-    assert names == {f"{stem}{s}" for s in (".tex", ".md", ".csv", ".png", ".pdf", "_paper_vs_ours.tex",
-                                             "_paper_vs_ours.md", "_paper_vs_ours.csv")}
+    assert names == {f"{stem}{s}" for s in (".tex", ".md", ".csv", ".png", ".pdf", "_plotted.csv",
+                                             "_paper_vs_ours.tex", "_paper_vs_ours.md", "_paper_vs_ours.csv")}
     assert list(pd.read_csv(out / f"{stem}.csv")["label"]) == labels
     assert (out / f"{stem}.png").read_bytes().startswith(b"\x89PNG")
     assert "**" not in (out / f"{stem}.md").read_text()  # a plot's rows do not compete for bold
+
+
+def test_a_plot_draws_rewards_as_a_ratio_to_each_ones_expert_with_route_intervals(tmp_path):
+    """Figure 3's bars: our rewards over our expert's, the paper's over the paper's (different
+    scales), the expert not drawn; error bars are the per-route bootstrap's intervals."""
+    from benchmark.report import bootstrap
+    from benchmark.report.plots import relative
+
+    paper = [{"variant": "mile", "label": "MILE", "mode": "recurrent", "metrics": {"reward": {"mean": 7532}}},
+             {"variant": "expert", "label": "Expert", "mode": "privileged", "metrics": {"reward": {"mean": 8694}}}]
+    write_reference(tmp_path, "paper", paper, {"reward": "Reward"})
+    spec = with_reference(make_spec([{"kind": "bars", "name": "figure3", "x": "variant", "hue": "mode",
+                                      "metrics": ["reward"], "relative_to": "expert"}]), "paper")
+    frame = pd.DataFrame([row | {"reward": -100.0 - 10 * row["seed"]} for row in evaluations("mile", [60.0, 61.0, 62.0])]
+                         + [row | {"reward": 250.0} for row in evaluations("expert", [100.0] * 3, "privileged")])
+    routes = pd.DataFrame([{"variant": v, "seed": seed, "mode": m, "imagination_ratio": 0.0, "town": "Town05",
+                            "route": f"r{r}", "weather": "WetSunset", "repeat": 0,
+                            "reward": base - 10 * seed + (5.0 if r else -5.0)}
+                           for v, m, base in (("mile", "recurrent", -100.0), ("expert", "privileged", 250.0))
+                           for seed in range(3) for r in range(2)])
+    out = tmp_path / "out"
+    render_spec(spec, frame, out, tmp_path, routes, "ci")
+    drawn = pd.read_csv(out / "figure3_plotted.csv")
+    assert list(drawn["variant"]) == ["mile"]  # the expert is the denominator, not a bar
+    assert drawn.loc[0, "reward_mean"] == pytest.approx(-110.0 / 250.0)
+    interval = bootstrap.row_statistics(routes[routes["variant"] == "mile"], ["variant", "mode"], "reward", None)
+    assert drawn.loc[0, "reward_ci_low"] == pytest.approx(interval.loc[0, "mean_low"] / 250.0)
+    assert drawn.loc[0, "reward_ci_high"] == pytest.approx(interval.loc[0, "mean_high"] / 250.0)
+    theirs = relative(reference_summary(load_reference("paper", tmp_path), ["variant", "mode"]), ["reward"], "expert")
+    assert list(theirs["variant"]) == ["mile"] and theirs.loc[0, "reward_mean"] == pytest.approx(7532 / 8694)
+    with pytest.raises(ValueError, match="positive"):
+        relative(frame.assign(reward_mean=-1.0), ["reward"], "expert")
+
+
+def test_relative_to_must_name_a_variant_and_a_plot():
+    from benchmark.specs.schema import SpecError
+
+    with pytest.raises(SpecError, match="relative_to"):
+        make_spec([{"kind": "bars", "name": "f", "metrics": ["reward"], "relative_to": "nobody"}])
+    with pytest.raises(SpecError, match="relative_to: only a plot"):
+        make_spec([{"kind": "table", "name": "t", "relative_to": "expert"}])

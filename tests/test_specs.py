@@ -12,7 +12,7 @@ import yaml
 
 from benchmark.run import main
 from benchmark.specs.paths import SPECS_DIR
-from benchmark.specs.plan import Unit, expand
+from benchmark.specs.plan import Unit, config_hash, expand
 from benchmark.specs.records import read_json, write_json
 from benchmark.specs.costs import CostModel, training_steps
 from benchmark.specs.schema import load_spec
@@ -38,7 +38,7 @@ def test_every_paper_spec_is_valid():
 
 
 @pytest.mark.parametrize("name,train,evaluate,modes", [
-    ("latent_dim", 12, 48, ("reset", "recurrent")),  # 4 variants x 3 seeds; x 2 modes x 2 weathers
+    ("latent_dim", 12, 54, ("reset", "recurrent")),  # 4 variants x 3 seeds; x 2 modes x 2 weathers; + the expert
     ("components", 18, 42, ("recurrent",)),  # 6 x 3; + the expert's 3 seeds, x 2 weathers
     ("deployment", 3, 18, ("reset", "recurrent", "recurrent_noise")),
     ("imagination", 6, 84, ("recurrent",)),  # each: 3 seeds x 7 ratios x 2 weathers
@@ -121,7 +121,7 @@ def test_dry_run_prints_the_plan(capsys):
     assert main([str(SPECS_DIR / "latent_dim.yaml"), "--profile", "ci", "--dry-run"]) == 0
     out = capsys.readouterr().out
     assert "4 trained variant(s) x 3 seed(s), 2 deployment mode(s) (reset, recurrent)" in out
-    assert "train     12" in out and "evaluate     48" in out
+    assert "train     12" in out and "evaluate     54" in out
 
 
 def test_the_training_estimate_counts_on_policy_rounds(tmp_path):
@@ -192,6 +192,19 @@ def test_loading_a_spec_and_rendering_tables_import_no_torch():
     import subprocess
     import sys
 
-    code = ("import sys, benchmark.specs.schema, benchmark.specs.plan, benchmark.report.render, "
+    code = ("import sys, benchmark.specs.schema, benchmark.specs.plan, benchmark.report.outputs, "
             "benchmark.report.frame; assert 'torch' not in sys.modules, 'torch was imported'")
     assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).returncode == 0
+
+
+def test_an_evaluation_key_holds_its_repeats_batch_and_scoring_rules_and_a_training_key_none_of_them():
+    from benchmark.metrics import SCORING_VERSION
+
+    plan = expand(load_spec(SPECS_DIR / "components.yaml"), "ci")
+    ev = plan.units["evaluate"][0].payload
+    assert ev["repeats"] == 2 and ev["batch"] == 4 and ev["scoring"] == SCORING_VERSION
+    config = plan.units["train"][0].payload["config"]
+    assert {"repeats", "batch"} <= set(config["eval"])
+    data_key = plan.units["collect"][0].key
+    trimmed = {**config, "eval": {k: v for k, v in config["eval"].items() if k not in ("repeats", "batch")}}
+    assert config_hash(config, data_key) == config_hash(trimmed, data_key) == plan.units["train"][0].key

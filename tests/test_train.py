@@ -113,7 +113,7 @@ def test_deployment_modes_drive(uninterrupted, mode):
     model, profile, cfg = load_checkpoint(uninterrupted)
     agent = MileAgent(model, profile.sensors, mode, sequence_length=4, bev_iou=True)
     result = drive_route(lambda slots: agent, "Town02", "WetSunset", 0, 0, profile)
-    assert result["inference_hz"] > 0 and 0 <= result["bev_iou"] <= 1
+    assert result["inference_hz"] > 0 and 0 <= result["bev_iou"] <= 100
     assert result["steps"] > 0
 
 
@@ -174,7 +174,7 @@ def test_reset_equals_recurrent_while_the_buffer_holds_everything(uninterrupted)
 
 
 def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, capsys):
-    from benchmark.sensitivity import main
+    from benchmark.diagnostics.sensitivity import main
 
     assert main(["--checkpoint", str(uninterrupted), "--windows", "8"]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -191,7 +191,7 @@ def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, caps
 def test_light_probe_reads_mile_s_latent_state_at_each_window_s_last_frame(uninterrupted, data_root):
     from benchmark.data.dataset import load_shard
     from benchmark.evaluate.agents import load_checkpoint
-    from benchmark.light_probe import mile_readout
+    from benchmark.diagnostics.light_probe import mile_readout
     from benchmark.train.loop import sequence_length
 
     model, _, cfg = load_checkpoint(uninterrupted)
@@ -209,7 +209,7 @@ def test_light_probe_reads_mile_s_latent_state_at_each_window_s_last_frame(unint
 
 
 def test_linear_probe_separates_what_a_line_separates():
-    from benchmark.light_probe import linear_probe
+    from benchmark.diagnostics.light_probe import linear_probe
 
     rng = np.random.default_rng(0)
     x = rng.normal(size=(400, 16))

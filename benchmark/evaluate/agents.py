@@ -256,12 +256,12 @@ class MileAgent:
 
     def summary(self, slot: int = 0) -> dict:
         """Inference frequency (Hz, model time only, a batched tick's shared among its routes) and
-        BEV IoU (mean over classes present) of the route in `slot`."""
+        BEV IoU (mean over classes present, in percent as the paper's Figure 4) of the route in `slot`."""
         seconds = self.seconds[slot]
         out = {"inference_hz": 1.0 / float(np.mean(seconds)) if seconds else 0.0}
         present = self.iou[slot, 1] > 0
         if present.any():
-            out["bev_iou"] = float((self.iou[slot, 0][present] / self.iou[slot, 1][present]).mean())
+            out["bev_iou"] = 100.0 * float((self.iou[slot, 0][present] / self.iou[slot, 1][present]).mean())
         return out
 
 

@@ -4,10 +4,11 @@ in strata, one per (town, route, weather), each holding the row's runs there (tr
 evaluation repeats). Each row gets its mean and interquartile mean (IQM: the mean of the middle
 50 % of all its scores) with 95 % stratified-bootstrap percentile intervals (runs resampled within
 each stratum, `scipy.stats.bootstrap`); against the reference row (MILE, in the same mode), the
-difference of the means over the strata both drove, its interval, and the probability of
-improvement P(X > Y) (per stratum the chance that a run of the row beats a run of the reference,
-ties half, averaged over strata). A row whose difference interval holds 0 is not told apart from
-the reference.
+paired difference: per stratum both drove, the runs of the same training seed and repeat (the same
+traffic) paired, the mean over strata of their differences and its interval (pairs resampled
+within each stratum); and the probability of improvement P(X > Y) (per stratum the chance that a
+run of the row beats a run of the reference, ties half, averaged over strata). A row whose
+difference interval holds 0 is not told apart from the reference.
 
 The noise floor of a table: the spread of the reference row's mean over training seeds and over
 repeats (std, ddof 1, of the per-seed or per-repeat means over strata), and the smallest
@@ -41,9 +42,17 @@ def iqm(values: np.ndarray, axis: int = -1) -> np.ndarray:
     return scipy_stats.trim_mean(values, 0.25, axis=axis)
 
 
-def _strata(group: pd.DataFrame, metric: str) -> dict[tuple, np.ndarray]:
-    return {key: g[metric].to_numpy(float) for key, g in group.groupby(list(STRATUM), sort=True)
+RUN = ("seed", "repeat")  # one run of a stratum: a training seed's model in one repeat's traffic
+
+
+def _runs(group: pd.DataFrame, metric: str) -> dict[tuple, pd.Series]:
+    """Stratum -> its runs' scores, indexed by RUN (strata with a missing score left out)."""
+    return {key: g.set_index(list(RUN))[metric].astype(float) for key, g in group.groupby(list(STRATUM), sort=True)
             if g[metric].notna().all()}
+
+
+def _strata(group: pd.DataFrame, metric: str) -> dict[tuple, np.ndarray]:
+    return {key: runs.to_numpy() for key, runs in _runs(group, metric).items()}
 
 
 def _interval(samples: list[np.ndarray], statistic) -> tuple[float, float, float]:
@@ -63,6 +72,17 @@ def _mean_of_strata(*samples: np.ndarray, axis: int = -1) -> np.ndarray:
 
 def _pooled_iqm(*samples: np.ndarray, axis: int = -1) -> np.ndarray:
     return iqm(np.concatenate(samples, axis=axis), axis=axis)
+
+
+def counts(group: pd.DataFrame) -> dict[str, int]:
+    """How many training seeds, routes (town and route), weathers and repeats a group of routes holds."""
+    return {"seeds": group["seed"].nunique(), "routes": len(group[["town", "route"]].drop_duplicates()),
+            "weathers": group["weather"].nunique(), "repeats": group["repeat"].nunique()}
+
+
+def n_text(c: Mapping[str, int]) -> str:
+    """n as the product the tables print: "3 seeds x 2 routes x 2 weathers x 2 repeats"."""
+    return " x ".join(f"{c[k]} {k if c[k] != 1 else k[:-1]}" for k in ("seeds", "routes", "weathers", "repeats"))
 
 
 def _improvement(x: np.ndarray, y: np.ndarray) -> float:
@@ -91,7 +111,7 @@ def row_statistics(routes: pd.DataFrame, keys: Sequence[str], metric: str,
     for own, group in groups:
         strata = _strata(group, metric)
         samples = list(strata.values())
-        row = {**own, "seeds": group["seed"].nunique(), "strata": len(strata), "repeats": group["repeat"].nunique()}
+        row = {**own, **counts(group), "strata": len(strata)}
         row["n"] = sum(len(s) for s in samples)
         row["mean"] = float(_mean_of_strata(*samples))
         row["mean_low"], row["mean_high"], row["mean_se"] = _interval(samples, _mean_of_strata)
@@ -102,24 +122,24 @@ def row_statistics(routes: pd.DataFrame, keys: Sequence[str], metric: str,
             ref_key = group_key({**own, **baseline}, keys)
             reference = index.get(ref_key)
             if reference is not None and ref_key != group_key(own, keys):
-                row.update(_versus(strata, _strata(reference, metric)))
+                row.update(_versus(_runs(group, metric), _runs(reference, metric)))
         out.append(row)
     return pd.DataFrame(out)
 
 
-def _versus(own: dict[tuple, np.ndarray], reference: dict[tuple, np.ndarray]) -> dict:
-    shared = sorted(set(own) & set(reference))
-    if not shared:
+def _versus(own: dict[tuple, pd.Series], reference: dict[tuple, pd.Series]) -> dict:
+    """The paired difference to the reference and the probability of improvement (module doc)."""
+    paired = {}
+    for s in sorted(set(own) & set(reference)):
+        runs = own[s].index.intersection(reference[s].index)
+        if len(runs):
+            paired[s] = (own[s][runs] - reference[s][runs]).to_numpy()
+    if not paired:
         return {}
-    k = len(shared)
-    samples = [own[s] for s in shared] + [reference[s] for s in shared]
-
-    def diff(*s: np.ndarray, axis: int = -1) -> np.ndarray:
-        return _mean_of_strata(*s[:k], axis=axis) - _mean_of_strata(*s[k:], axis=axis)
-
-    value = float(diff(*samples))
-    low, high, _ = _interval(samples, diff)
-    p = float(np.mean([_improvement(own[s], reference[s]) for s in shared]))
+    samples = list(paired.values())
+    value = float(_mean_of_strata(*samples))
+    low, high, _ = _interval(samples, _mean_of_strata)
+    p = float(np.mean([_improvement(own[s].to_numpy(), reference[s].to_numpy()) for s in paired]))
     return {"diff": value, "diff_low": low, "diff_high": high, "p_improvement": p,
             "told_apart": bool(low > 0 or high < 0)}
 
@@ -138,5 +158,4 @@ def noise_floor(routes: pd.DataFrame, metric: str, reference: Mapping[str, objec
         return float(means.std(ddof=1)) if len(means) > 1 else math.nan
 
     _, _, se = _interval(list(strata.values()), _mean_of_strata)
-    n = f"{rows['seed'].nunique()} seeds x {len(strata)} routes and weathers x {rows['repeat'].nunique()} repeat(s)"
-    return NoiseFloor(spread("seed"), spread("repeat"), 1.96 * math.sqrt(2) * se, n)
+    return NoiseFloor(spread("seed"), spread("repeat"), 1.96 * math.sqrt(2) * se, n_text(counts(rows)))

@@ -1,7 +1,10 @@
 """Figure 3 (bars), Figure 4 (lines) and the Table 5 breakdown, drawn from summaries
 (benchmark.report.stats) on matplotlib's Agg canvas: no pyplot, so no display and no global
 figure state. Where the paper's summary (benchmark.report.reference) is given, its values are
-overlaid as hollow markers labelled "paper". `encode` gives PNG and PDF bytes; render writes them."""
+overlaid as hollow markers labelled "paper", on the same axis: both in the paper's units, and
+rewards, whose scales differ (route lengths, tick rates), as a ratio to each one's expert
+(`relative`). Error bars and bands are 95 % intervals (the summary's `ci_low`, `ci_high`).
+`encode` gives PNG and PDF bytes; render writes them."""
 
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ from matplotlib.figure import Figure
 from benchmark.report.stats import column, group_key
 from benchmark.specs.schema import METRICS
 
+RELATIVE = ("reward", "norm_reward")  # the metrics `relative` divides
 Label = Callable[[str, object], str]  # (key, value) -> the text a reader sees, e.g. ("mode", "reset") -> "Reset state"
 AXIS_TITLES = {"variant": "", "mode": "Deployment", "imagination_ratio": "Imagining proportion"}
 
@@ -55,20 +59,48 @@ class _Lookup:
         return float(row[name]) if row is not None and name in row else math.nan
 
 
+def relative(summary: pd.DataFrame | None, metrics: Sequence[str], variant: str) -> pd.DataFrame | None:
+    """The summary without `variant`'s rows, its RELATIVE metrics (mean, std, interval) divided by
+    that variant's mean (over its rows, e.g. the expert's two weathers' mean)."""
+    if summary is None:
+        return None
+    own = summary["variant"] == variant
+    if not own.any():
+        raise ValueError(f"no {variant} row to draw rewards relative to")
+    out = summary[~own].reset_index(drop=True)
+    for metric in metrics:
+        if metric not in RELATIVE or column(metric, "mean") not in summary:
+            continue
+        scale = float(summary.loc[own, column(metric, "mean")].mean())
+        if not scale > 0:
+            raise ValueError(f"{variant}'s mean {metric} is {scale:g}: a ratio to it needs a positive one")
+        for stat in ("mean", "std", "ci_low", "ci_high"):
+            if column(metric, stat) in out:
+                out[column(metric, stat)] = out[column(metric, stat)] / scale
+    return out
+
+
+def axis_title(metric: str, relative_to: str | None = None) -> str:
+    name = METRICS[metric][0]
+    return f"{name} / {relative_to}'s" if relative_to and metric in RELATIVE else name
+
+
 def _panels(count: int) -> tuple[Figure, list[Axes]]:
     fig = Figure(figsize=(4.5 * count + 1.0, 3.6), layout="constrained")
     FigureCanvasAgg(fig)
     return fig, list(fig.subplots(1, count, squeeze=False)[0])
 
 
-def _grouped_bars(ax: Axes, groups: list[str], series: list[str | None], means: np.ndarray, stds: np.ndarray,
-                  paper: np.ndarray | None) -> None:
-    """Bars of means (G, S) with std error bars, groups along x; paper means (G, S) as hollow markers."""
+def _grouped_bars(ax: Axes, groups: list[str], series: list[str | None], means: np.ndarray, lows: np.ndarray,
+                  highs: np.ndarray, paper: np.ndarray | None) -> None:
+    """Bars of means (G, S) with interval error bars [lows, highs] (G, S), groups along x; paper
+    means (G, S) as hollow markers."""
     width = 0.8 / len(series)
     centres = np.arange(len(groups))
     for j, name in enumerate(series):
         positions = centres - 0.4 + width * (j + 0.5)  # (G,)
-        ax.bar(positions, means[:, j], width, yerr=np.nan_to_num(stds[:, j]), capsize=3, color=f"C{j}", label=name)
+        error = np.nan_to_num(np.stack([means[:, j] - lows[:, j], highs[:, j] - means[:, j]]))  # (2, G)
+        ax.bar(positions, means[:, j], width, yerr=error, capsize=3, color=f"C{j}", label=name)
         if paper is not None and np.isfinite(paper).any():
             ax.scatter(positions, paper[:, j], marker="o", s=40, facecolors="none", edgecolors="black", zorder=3,
                        label="paper" if j == 0 else None)
@@ -78,8 +110,9 @@ def _grouped_bars(ax: Axes, groups: list[str], series: list[str | None], means: 
 
 
 def bars(summary: pd.DataFrame, x: str, hue: str | None, metrics: Sequence[str], label: Label = _plain,
-         reference: pd.DataFrame | None = None) -> Figure:
-    """Figure 3: one panel per metric, x groups, one bar per hue value (e.g. reset vs recurrent)."""
+         reference: pd.DataFrame | None = None, relative_to: str | None = None) -> Figure:
+    """Figure 3: one panel per metric, x groups, one bar per hue value (e.g. reset vs recurrent);
+    `relative_to` names the rewards' denominator (already divided: `relative`) on the axis."""
     keys = [x, *([hue] if hue else [])]
     ours, paper = _Lookup(summary, keys), _Lookup(reference, keys)
     xs, hues = _levels(summary, x), _levels(summary, hue)
@@ -89,16 +122,17 @@ def bars(summary: pd.DataFrame, x: str, hue: str | None, metrics: Sequence[str],
             return np.array([[lookup((xv, hv)[:len(keys)], metric, stat) for hv in hues] for xv in xs])  # (G, S)
 
         _grouped_bars(ax, [label(x, v) for v in xs], [label(hue, v) if hue else None for v in hues],
-                      grid(ours, "mean"), grid(ours, "std"), grid(paper, "mean") if reference is not None else None)
+                      grid(ours, "mean"), grid(ours, "ci_low"), grid(ours, "ci_high"),
+                      grid(paper, "mean") if reference is not None else None)
         ax.set_xlabel(AXIS_TITLES[x])
-        ax.set_ylabel(METRICS[metric][0])
+        ax.set_ylabel(axis_title(metric, relative_to))
     return fig
 
 
 def lines(summary: pd.DataFrame, x: str, hue: str | None, metrics: Sequence[str], label: Label = _plain,
-          reference: pd.DataFrame | None = None) -> Figure:
+          reference: pd.DataFrame | None = None, relative_to: str | None = None) -> Figure:
     """Figure 4: one panel per metric, x along the axis (every x the paper or we have), one line per
-    hue value with a shaded mean +- std band; the paper's points as hollow markers of the line's colour."""
+    hue value with its 95 % interval shaded; the paper's points as hollow markers of the line's colour."""
     keys = [x, *([hue] if hue else [])]
     ours, paper = _Lookup(summary, keys), _Lookup(reference, keys)
     xs = _union_levels(x, summary, reference)
@@ -112,17 +146,18 @@ def lines(summary: pd.DataFrame, x: str, hue: str | None, metrics: Sequence[str]
             name = label(hue, hv) if hue else "ours"
             at = [(xv, hv)[:len(keys)] for xv in xs]
             mean = np.array([ours(v, metric, "mean") for v in at])  # (X,)
-            std = np.array([ours(v, metric, "std") for v in at])
+            low = np.array([ours(v, metric, "ci_low") for v in at])
+            high = np.array([ours(v, metric, "ci_high") for v in at])
             valid = np.isfinite(mean)
             ax.plot(positions[valid], mean[valid], marker=".", color=f"C{j}", label=name)
-            ax.fill_between(positions[valid], (mean - std)[valid], (mean + std)[valid], color=f"C{j}", alpha=0.2)
+            ax.fill_between(positions[valid], low[valid], high[valid], color=f"C{j}", alpha=0.2)
             theirs = np.array([paper(v, metric, "mean") for v in at])
             if np.isfinite(theirs).any():
                 ax.plot(positions, theirs, linestyle="none", marker="o", markerfacecolor="none", color=f"C{j}",
                         label=f"{name}, paper")
         ax.set_xticks(positions, [label(x, v) for v in xs])
         ax.set_xlabel(AXIS_TITLES[x])
-        ax.set_ylabel(METRICS[metric][0])
+        ax.set_ylabel(axis_title(metric, relative_to))
         ax.legend(fontsize="small")
     return fig
 
@@ -138,7 +173,7 @@ def breakdown(summary: pd.DataFrame, keys: Sequence[str], metrics: Sequence[str]
 
     fig, axes = _panels(1)
     _grouped_bars(axes[0], list(summary["label"]), [METRICS[m][0] for m in metrics], grid(ours, "mean"),
-                  grid(ours, "std"), grid(paper, "mean") if reference is not None else None)
+                  grid(ours, "ci_low"), grid(ours, "ci_high"), grid(paper, "mean") if reference is not None else None)
     axes[0].set_ylabel("per km")
     return fig
 

@@ -1,7 +1,7 @@
 """The paper's tables as text, from a summary (benchmark.report.stats) that also has a "label"
 column: LaTeX in the paper's layout (booktabs, "mean $\\pm$ std", the best row of each column in
 bold, the Expert below a rule and never best, as in the paper), Markdown of the same, and the
-paper-vs-ours comparison. Pure functions: frames in, text out; benchmark.report.render writes."""
+paper-vs-ours comparison. Pure functions: frames in, text out; benchmark.report.outputs writes."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from benchmark.report.bootstrap import n_text
 from benchmark.report.stats import column, group_key
 from benchmark.specs.schema import METRICS
 
@@ -212,8 +213,8 @@ def stats_caption(metric: str, stats: pd.DataFrame, profile: str | None, noise, 
     """What the per-route table shows, its n and profile, and the noise floor (bootstrap.NoiseFloor)."""
     name = METRICS[metric][0]
     first = stats.iloc[0]
-    n = f"{int(first['seeds'])} seeds x {int(first['strata'])} routes and weathers x {int(first['repeats'])} repeat(s)"
-    text = (f"{name} per route, n = {n} per row" + (f", profile {profile}" if profile else "")
+    n = n_text({k: int(first[k]) for k in ("seeds", "routes", "weathers", "repeats")})
+    text = (f"{name} per route, n = {n} = {int(first['n'])} per row" + (f", profile {profile}" if profile else "")
             + "; 95 % stratified-bootstrap intervals (benchmark/report/bootstrap.py).")
     if noise is not None:
         places = DECIMALS[metric]

@@ -25,7 +25,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from benchmark.config import ConfigError
+from benchmark.config import ConfigError, mile_crop
 from benchmark.sensors.ground import Ground, ground_of
 
 # Label codes of `render(world, labels=True)` (int32): 0 is sky or ground; a vehicle pixel holds
@@ -57,12 +57,6 @@ BODY_HEIGHT = 0.95  # a car is a body box up to here and a shorter, narrower cab
 _STATE = {"red": 0, "yellow": 1, "green": 2}
 _EDGES = (np.array([0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3]), np.array([1, 2, 3, 0, 5, 6, 7, 4, 4, 5, 6, 7]))
 _ALL_PAIRS = tuple(np.array(v) for v in zip(*[(i, j) for i in range(8) for j in range(i + 1, 8)]))
-
-
-def mile_crop(height: int, width: int) -> tuple[int, int, int, int]:
-    """MILE's crop (64, 138, 896, 458) of its 600 x 960 image, scaled to another full size."""
-    sy, sx = height / 600, width / 960
-    return int(64 * sx), int(138 * sy), int(896 * sx), int(458 * sy)
 
 
 @dataclass(frozen=True)

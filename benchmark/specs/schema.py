@@ -82,6 +82,9 @@ class Render:
     baseline: str | None = "mile"  # each row gets a Welch t-test against this variant
     x: str = "variant"  # plots: the x axis
     hue: str | None = None  # plots: one bar or line per value of this key
+    # plots: reward and norm. reward as a ratio to this variant's mean, ours to ours and the paper's to
+    # the paper's (its row in the reference): the two rewards' scales differ. The variant is not drawn.
+    relative_to: str | None = None
 
 
 @dataclass(frozen=True)
@@ -216,9 +219,20 @@ def _check_render(r: Render, variants: list[str]) -> None:
             raise SpecError(f"{where}: " + unknown("row key", key, list(ROW_KEYS)))
     if r.baseline is not None and r.baseline not in variants:
         raise SpecError(f"{where}.baseline: " + unknown("variant", r.baseline, variants))
+    if r.relative_to is not None:
+        if r.kind not in ("bars", "lines"):
+            raise SpecError(f"{where}.relative_to: only a plot (bars, lines) draws ratios, not a {r.kind}")
+        if r.relative_to not in variants:
+            raise SpecError(f"{where}.relative_to: " + unknown("variant", r.relative_to, variants))
     if r.reference is not None:
         from benchmark.specs.paths import REFERENCE_DIR
 
         if not (REFERENCE_DIR / f"{r.reference}.json").exists():
             known = sorted(p.stem for p in REFERENCE_DIR.glob("*.json"))
             raise SpecError(f"{where}.reference: " + unknown("paper reference", r.reference, known))
+        if r.relative_to is not None:
+            from benchmark.report.reference import load_reference
+
+            if not any(row.get("variant") == r.relative_to for row in load_reference(r.reference, REFERENCE_DIR)["rows"]):
+                raise SpecError(f"{where}.relative_to: the paper reference {r.reference} has no {r.relative_to} row "
+                                f"to divide its rewards by")

@@ -121,7 +121,7 @@ def _weights_sha256(path: str, mtime_ns: int, size: int) -> str:
 def _collect(unit: Unit, ctx: Context) -> dict:
     from omegaconf import OmegaConf
 
-    from benchmark.data.collect import collect
+    from benchmark.data.collection import collect
     from benchmark.profiles import profile_from
 
     profile = profile_from(OmegaConf.create(unit.payload["config"]))
@@ -208,7 +208,8 @@ def route_metrics(routes: list[dict]) -> dict:
 
 
 def _brief(route: dict) -> dict:
-    keep = ("town", "route", "weather", "seed", "repeat", *SCORES, "km", "termination", "infractions", "wall_seconds")
+    keep = ("town", "route", "weather", "seed", "repeat", *SCORES, "bev_iou", "km", "termination", "infractions",
+            "wall_seconds")
     return {k: route[k] for k in keep if k in route}
 
 

@@ -37,7 +37,7 @@ from tqdm import tqdm
 
 from benchmark import kernels
 from benchmark.config import ConfigError, build, typed
-from benchmark.data.collect import DataConfig, DriverFactory, collect
+from benchmark.data.collection import DataConfig, DriverFactory, collect
 from benchmark.data.dataset import FIELDS, SequenceDataset
 from benchmark.models.losses import kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig

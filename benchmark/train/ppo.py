@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch.distributions import Beta
 
-from benchmark.data.collect import DataConfig, episode_settings
+from benchmark.data.collection import DataConfig, episode_settings
 from benchmark.models.baselines.roach import EPS, Roach
 from benchmark.sensors.suite import make_urban_env
 from benchmark.train.checkpoint import save_atomic

@@ -1,4 +1,4 @@
-"""python -m benchmark.labels ROOT [ROOT ...]: what the expert's labels say where the car stands.
+"""python -m benchmark.diagnostics.labels ROOT [ROOT ...]: what the expert's labels say where the car stands.
 
 ROOT is a collected data set (a folder with manifest.json) or a training run folder, whose
 on-policy rounds (`on-policy-1`, ...) are then read in turn. Per data set it prints the frames,
@@ -48,7 +48,7 @@ def standing_labels(root: Path) -> dict[str, float]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmark.labels", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="python -m benchmark.diagnostics.labels", description=__doc__.splitlines()[0])
     ap.add_argument("roots", nargs="+", type=Path, help="data set or run folders")
     args = ap.parse_args(argv)
     try:

@@ -1,4 +1,4 @@
-"""python -m benchmark.sensitivity --checkpoint RUN [--windows N]: what a trained MILE's actions
+"""python -m benchmark.diagnostics.sensitivity --checkpoint RUN [--windows N]: what a trained MILE's actions
 and embedding depend on.
 
 A world model that drives from the route map alone scores like a lane keeper, and its validation
@@ -23,7 +23,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its t
 
 import torch  # noqa: E402
 
-from benchmark.data.collect import collect  # noqa: E402
+from benchmark.data.collection import collect  # noqa: E402
 from benchmark.data.dataset import FIELDS, SequenceDataset  # noqa: E402
 from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
 from benchmark.train.loop import collate, sequence_length, split_shards  # noqa: E402
@@ -79,7 +79,7 @@ def lift_statistics(model, batch: dict[str, torch.Tensor]) -> dict[str, float] |
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m benchmark.sensitivity", description=__doc__.split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m benchmark.diagnostics.sensitivity", description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", required=True, help="a run folder of benchmark.train (MILE)")
     ap.add_argument("--windows", type=int, default=128, help="held-out windows to probe")
     args = ap.parse_args(argv)

@@ -1,4 +1,4 @@
-"""python -m benchmark.light_probe [--profile small] [--steps 1500] [--checkpoint RUN]: can the camera
+"""python -m benchmark.diagnostics.light_probe [--profile small] [--steps 1500] [--checkpoint RUN]: can the camera
 tell a red light from a green one, and from how far; and does a trained MILE's latent state?
 
 A policy can only learn to stop for a red light from where the image shows its colour. This
@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from torch import nn  # noqa: E402
 
-from benchmark.data.collect import collect  # noqa: E402
+from benchmark.data.collection import collect  # noqa: E402
 from benchmark.data.dataset import load_shard  # noqa: E402
 from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
 from benchmark.models.baselines.common import normalise  # noqa: E402
@@ -160,7 +160,7 @@ def print_policy(readout: dict[str, np.ndarray], red: np.ndarray, metres: np.nda
 
 
 def main(argv: list[str]) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmark.light_probe", description=__doc__.split("\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m benchmark.diagnostics.light_probe", description=__doc__.split("\n")[0])
     add_profile(parser)
     parser.add_argument("--steps", type=int, default=1500, help="the camera probe's training steps")
     parser.add_argument("--seed", type=int, default=0)

@@ -1,5 +1,5 @@
 """Every table and figure of one spec from its evaluation frame: for each `Render` of the spec,
-<name>.tex/.md/.csv (the plots also .png/.pdf, their tables holding the plotted numbers) and, when
+<name>.tex/.md/.csv (the plots also .png/.pdf and <name>_plotted.csv, the numbers drawn) and, when
 the paper's reference file exists, <name>_paper_vs_ours.tex/.md/.csv. Tables are rebuilt from
 results, never edited by hand; every file is written atomically (temp file, then os.replace).
 
@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from benchmark.report import bootstrap, plots, tables
 from benchmark.report.reference import load_reference, reference_summary
-from benchmark.report.stats import summarise
+from benchmark.report.stats import column, group_key, summarise
 from benchmark.specs.schema import Render, Spec, Variant
 
 MODE_LABELS = {"reset": "Reset state", "recurrent": "Fully recurrent", "recurrent_noise": "Recurrent+noise"}
@@ -115,8 +115,12 @@ def _render_files(spec: Spec, r: Render, frame: pd.DataFrame, reference_dir: Pat
         files[".md"] += extra.pop(".md", "")
         files.update(extra)
     if r.kind != "table":
-        fig = _figure(r, summary, label, paper)
+        drawn, theirs = _plot_intervals(summary, routes, keys, metrics), paper
+        if r.relative_to is not None:
+            drawn, theirs = plots.relative(drawn, metrics, r.relative_to), plots.relative(paper, metrics, r.relative_to)
+        fig = _figure(r, drawn, label, theirs)
         files.update({f".{fmt}": data for fmt, data in plots.encode(fig).items()})
+        files["_plotted.csv"] = drawn.to_csv(index=False)
     if paper is not None:
         comparison = tables.compare(summary, paper, keys, metrics)
         files.update({
@@ -127,12 +131,31 @@ def _render_files(spec: Spec, r: Render, frame: pd.DataFrame, reference_dir: Pat
     return files
 
 
-def _figure(r: Render, summary: pd.DataFrame, label: plots.Label, paper: pd.DataFrame | None) -> Figure:
+def _plot_intervals(summary: pd.DataFrame, routes: pd.DataFrame | None, keys: list[str],
+                    metrics: list[str]) -> pd.DataFrame:
+    """The summary with each metric's interval from the per-route stratified bootstrap
+    (benchmark.report.bootstrap) where the routes carry that metric; elsewhere (per-km rates, say)
+    the seeds' t-interval stays."""
+    out = summary.copy()
+    for metric in metrics:
+        if routes is None or metric not in routes or routes[metric].isna().all():
+            continue
+        stats = bootstrap.row_statistics(routes, keys, metric, None)
+        by_key = {group_key(row, keys): row for _, row in stats.iterrows()}
+        for i, row in out.iterrows():
+            found = by_key.get(group_key(row, keys))
+            if found is not None:
+                out.loc[i, column(metric, "ci_low")] = found["mean_low"]
+                out.loc[i, column(metric, "ci_high")] = found["mean_high"]
+    return out
+
+
+def _figure(r: Render, drawn: pd.DataFrame, label: plots.Label, paper: pd.DataFrame | None) -> Figure:
     if r.kind == "bars":
-        return plots.bars(summary, r.x, r.hue, r.metrics, label, paper)
+        return plots.bars(drawn, r.x, r.hue, r.metrics, label, paper, r.relative_to and label("variant", r.relative_to))
     if r.kind == "lines":
-        return plots.lines(summary, r.x, r.hue, r.metrics, label, paper)
-    return plots.breakdown(summary, r.rows, r.metrics, paper)
+        return plots.lines(drawn, r.x, r.hue, r.metrics, label, paper, r.relative_to and label("variant", r.relative_to))
+    return plots.breakdown(drawn, r.rows, r.metrics, paper)
 
 
 def _route_files(r: Render, keys: list[str], routes: pd.DataFrame, label, note: str, profile: str | None,
