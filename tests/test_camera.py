@@ -7,9 +7,10 @@ from types import SimpleNamespace as NS
 import numpy as np
 import pytest
 
-from benchmark.sensors.camera import (HEAD_SIZE, LABEL_PEDESTRIAN, LABEL_TRAFFIC_LIGHT, LAMP_SPACING, PEDESTRIAN_SIZE,
-                                      POLE_HEIGHT, CameraConfig, CameraRenderer, car_boxes, extrinsics, intrinsics,
-                                      pixel_rays, project, traffic_light_poses)
+from benchmark.sensors.camera import (CameraConfig, CameraRenderer, car_boxes, extrinsics, intrinsics, pixel_rays,
+                                      project, traffic_light_poses)
+from benchmark.sensors.camera.scene import (HEAD_SIZE, LABEL_PEDESTRIAN, LABEL_TRAFFIC_LIGHT, LAMP_SPACING,
+                                            PEDESTRIAN_SIZE, POLE_HEIGHT)
 from benchmark.sensors.ground import Ground, ground_of
 from benchmark.sim.env import UrbanDrivingEnv, road_map_of
 from benchmark.sim.weather import TEST_WEATHERS, TRAIN_WEATHERS, WEATHERS

@@ -1,276 +1,22 @@
-"""The front RGB camera: a vectorised ray caster over the town's ground raster and object boxes.
-
-MILE's camera is 600 x 960 with a 100 degree horizontal field of view, 1.5 m behind the ego's
-centre and 2 m up, cropped to 320 x 832 (`CameraConfig`). Each output pixel has a fixed ray in the
-ego frame (computed once per config); the ground is flat (z = 0), so where each downward ray meets
-the ground is fixed in the ego frame too, and a frame only rotates those points by the ego pose and
-looks their class up in the ground raster (`benchmark.sensors.ground`). Vehicles, pedestrians,
-static obstacles and traffic lights are boxes; every box is intersected (slab test) with the rays
-of its screen bounding box only, and the nearest hit per pixel wins (a z-buffer).
-
-Weathers (`benchmark.sim.weather`) set the sun (altitude, colour; boxes cast shadows on the ground
-when the sun is out), the sky (gradient, cloud cover), ambient and direct light (faces are shaded
-by their orientation to the sun), fog and haze that grow with depth, wet roads (darker, reflecting
-the sky and the sun, with puddles), rain streaks and sensor noise. Streaks and noise are drawn from a generator
-seeded by the world's seed and tick, so the same world state gives the same image bytes.
-
-Frames: ego x forward, y left, z up (z = 0 on the ground); camera OpenCV style, x right, y down,
-z forward. `extrinsics(cfg)` is camera -> ego; `intrinsics(cfg)` is the cropped image's K.
-"""
+"""The camera's renderer: per frame, the ground looked up where each downward ray meets it, the
+sky, the boxes of cars, pedestrians, obstacles and lights intersected with their screen bounds'
+rays (a z-buffer), shadows, shading, fog, rain and sensor noise (benchmark.sensors.camera)."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from functools import lru_cache
-
 import numpy as np
 
-from benchmark.config import ConfigError, mile_crop
+from benchmark.sensors.camera.geometry import CameraConfig, extrinsics, intrinsics, pixel_rays
+from benchmark.sensors.camera.scene import (BARRIER_HEIGHT, BOX_EDGES, CORNER_PAIRS, GROUND_DISTANCE, HEAD_SIZE,
+                                            KIND_BARRIER, KIND_CABIN, KIND_CAR, KIND_HEAD, KIND_PEDESTRIAN, KIND_POLE,
+                                            LABEL_OBSTACLE, LABEL_PEDESTRIAN, LABEL_TRAFFIC_LIGHT, LAMP_RADIUS,
+                                            LAMP_SPACING, LIGHT_STATE, NEAR, PEDESTRIAN_SIZE, POLE_HEIGHT, POLE_WIDTH,
+                                            VIEW_DISTANCE, car_boxes, traffic_light_poses)
+from benchmark.sensors.camera.shading import (LAMP_OFF, LAMP_ON, Look, SHIRTS, SKIN, TROUSERS, WETTABLE, lerp,
+                                              look_of, smoothstep, textures)
 from benchmark.sensors.ground import Ground, ground_of
 
-# Label codes of `render(world, labels=True)` (int32): 0 is sky or ground; a vehicle pixel holds
-# the car's id (>= 1, the ego is not drawn); the others are a base plus an index.
-LABEL_NONE = 0
-LABEL_PEDESTRIAN = 1_000_000  # + pedestrian id (as the world's pedestrian collision actors)
-LABEL_TRAFFIC_LIGHT = 2_000_000  # + index into traffic_light_poses(road_map), pole and head
-LABEL_OBSTACLE = 3_000_000  # + index into world.obstacles (-1 - obstacle.id)
 
-VIEW_DISTANCE = 80.0  # m: objects farther than this are not drawn
-GROUND_DISTANCE = 120.0  # m: ground farther than this fades into the horizon haze
-NEAR = 0.05  # m: nearest hit along a ray
-
-CAR_HEIGHT = 1.5
-PEDESTRIAN_SIZE = (0.5, 0.5, 1.8)
-BARRIER_HEIGHT = 1.0
-# Signal heads at twice a real signal's size (docs/deviations.md): at the small profile's
-# resolution a 0.22 m lamp is about a pixel at 20 m. The pole is low enough that the red lamp
-# stays in MILE's crop while the car waits at the stop line.
-POLE_WIDTH, POLE_HEIGHT = 0.15, 2.4
-HEAD_SIZE = (0.5, 0.7, 1.9)  # depth (along its facing), width, height; on top of the pole
-LAMP_RADIUS = 0.25
-LAMP_SPACING = 0.6
-LIGHT_SETBACK = 1.5  # m from the incoming lanes' right edge, out onto the kerb strip
-SUN_AZIMUTH = np.radians(200.0)  # world direction towards the sun, counter-clockwise from east
-
-_CAR, _PED, _POLE, _HEAD, _BARRIER, _CABIN = range(6)
-BODY_HEIGHT = 0.95  # a car is a body box up to here and a shorter, narrower cabin box above
-_STATE = {"red": 0, "yellow": 1, "green": 2}
-_EDGES = (np.array([0, 1, 2, 3, 4, 5, 6, 7, 0, 1, 2, 3]), np.array([1, 2, 3, 0, 5, 6, 7, 4, 4, 5, 6, 7]))
-_ALL_PAIRS = tuple(np.array(v) for v in zip(*[(i, j) for i in range(8) for j in range(i + 1, 8)]))
-
-
-@dataclass(frozen=True)
-class CameraConfig:
-    """Full image size, horizontal field of view (degrees), mount in the ego frame (x forward,
-    y left, z up, no rotation) and the crop (left, top, right, bottom) of the full image."""
-
-    height: int = 600
-    width: int = 960
-    fov: float = 100.0
-    position: tuple[float, float, float] = (-1.5, 0.0, 2.0)
-    crop: tuple[int, int, int, int] | None = (64, 138, 896, 458)
-
-    def __post_init__(self) -> None:
-        """Size, field of view and crop are one geometry: a crop outside the image (the paper's
-        crop kept at a smaller size, say) would shift the intrinsics and render an empty frame."""
-        if self.height < 1 or self.width < 1:
-            raise ConfigError(f"sensors.camera: height and width must be positive, got {self.height} x {self.width}")
-        if not 0 < self.fov < 180:
-            raise ConfigError(f"sensors.camera.fov: degrees in (0, 180), got {self.fov}")
-        if self.crop is not None:
-            left, top, right, bottom = self.crop
-            if not (0 <= left < right <= self.width and 0 <= top < bottom <= self.height):
-                raise ConfigError(f"sensors.camera.crop: {list(self.crop)} (left, top, right, bottom) does not lie in the "
-                                 f"{self.height} x {self.width} image; change height, width and crop together "
-                                 f"(MILE's crop at {self.height} x {self.width}: {list(mile_crop(self.height, self.width))}), "
-                                 "or crop: null")
-
-    @classmethod
-    def at_resolution(cls, height: int, width: int, **kwargs) -> "CameraConfig":
-        """MILE's camera at another full size, its crop scaled with it (150 x 240 -> 80 x 208)."""
-        return cls(height=height, width=width, crop=mile_crop(height, width), **kwargs)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(height, width) of the output (cropped) image."""
-        if self.crop is None:
-            return self.height, self.width
-        left, top, right, bottom = self.crop
-        return bottom - top, right - left
-
-
-def intrinsics(cfg: CameraConfig) -> np.ndarray:
-    """K (3, 3) of the output image: pixel (u, v) has its centre at (u + 0.5, v + 0.5)."""
-    f = (cfg.width / 2) / np.tan(np.radians(cfg.fov) / 2)
-    left, top = (cfg.crop[0], cfg.crop[1]) if cfg.crop else (0, 0)
-    return np.array([[f, 0.0, cfg.width / 2 - left], [0.0, f, cfg.height / 2 - top], [0.0, 0.0, 1.0]])
-
-
-def extrinsics(cfg: CameraConfig) -> np.ndarray:
-    """M (4, 4) camera -> ego: ego = M[:3, :3] @ cam + M[:3, 3] (camera x right, y down, z forward)."""
-    m = np.eye(4)
-    m[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
-    m[:3, 3] = cfg.position
-    return m
-
-
-def project(points: np.ndarray, cfg: CameraConfig, position: np.ndarray, heading: float
-            ) -> tuple[np.ndarray, np.ndarray]:
-    """World points (N, 3) -> (pixel coordinates (N, 2) as continuous (u, v), depth along the
-    optical axis (N,)), for an ego at `position` (2,) with `heading`."""
-    p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
-    c, s = np.cos(heading), np.sin(heading)
-    rel = p[:, :2] - np.asarray(position, dtype=np.float64)
-    ego = np.stack([rel[:, 0] * c + rel[:, 1] * s, -rel[:, 0] * s + rel[:, 1] * c, p[:, 2]], axis=1)
-    m = extrinsics(cfg)
-    cam = (ego - m[:3, 3]) @ m[:3, :3]  # R^T (p - t) for row vectors
-    uvw = cam @ intrinsics(cfg).T
-    return uvw[:, :2] / uvw[:, 2:3], cam[:, 2]
-
-
-def pixel_rays(cfg: CameraConfig) -> np.ndarray:
-    """(H, W, 3) unit ray directions in the ego frame through the output pixels' centres."""
-    h, w = cfg.shape
-    v, u = np.mgrid[0:h, 0:w]
-    pix = np.stack([u + 0.5, v + 0.5, np.ones_like(u, dtype=np.float64)], axis=-1)
-    d = pix @ np.linalg.inv(intrinsics(cfg)).T @ extrinsics(cfg)[:3, :3].T
-    return d / np.linalg.norm(d, axis=-1, keepdims=True)
-
-
-def traffic_light_poses(road_map) -> list[tuple[str, str, np.ndarray, float]]:
-    """(junction, arm, position (2,), facing heading) of every signalised arm's light: on the kerb
-    strip to the right of the incoming lanes at the stop line; `facing` is the direction the lamps
-    face, out of the junction along the arm (towards the approaching traffic, which drives along -u)."""
-    out = []
-    for j, arms in road_map.arms.items():
-        for nb, arm in arms.items():
-            if arm.signal_group is None or arm.stop_line is None:
-                continue
-            right = np.array([-arm.u[1], arm.u[0]])  # right of the incoming direction -u
-            out.append((j, nb, arm.stop_line[0] + LIGHT_SETBACK * right, float(np.arctan2(arm.u[1], arm.u[0]))))
-    return out
-
-
-def car_boxes(position, heading: float, length: float, width: float
-              ) -> list[tuple[float, float, float, float, float, float, int]]:
-    """The two boxes a car is drawn as, (centre x, centre y, half length, half width, z bottom,
-    z top, kind), both along `heading`: the body (the full footprint, up to BODY_HEIGHT) and the
-    cabin (from 0.6 m behind the front of the bonnet to 0.6 m before the rear, up to CAR_HEIGHT)."""
-    x, y = float(position[0]), float(position[1])
-    c, s = np.cos(heading), np.sin(heading)
-    hx, hy = length / 2, width / 2
-    front, back = hx - 0.3 * length, -hx + 0.12 * length  # cabin extent along the car
-    mid, half = (front + back) / 2, (front - back) / 2
-    return [(x, y, hx, hy, 0.0, BODY_HEIGHT, _CAR),
-            (x + mid * c, y + mid * s, half, hy - 0.08, BODY_HEIGHT, CAR_HEIGHT, _CABIN)]
-
-
-# ---------------------------------------------------------------- appearance
-def _lerp(a, b, t):
-    return np.asarray(a, np.float32) * (1 - t) + np.asarray(b, np.float32) * t
-
-
-def _smoothstep(e0, e1, x):
-    t = np.clip((x - e0) / (e1 - e0), 0.0, 1.0)
-    return t * t * (3 - 2 * t)
-
-
-@dataclass
-class _Look:
-    """A weather turned into light, sky and surface parameters."""
-
-    sun: np.ndarray  # (3,) world unit vector towards the sun
-    sun_colour: np.ndarray
-    ambient: np.ndarray  # (3,) light from the sky
-    direct: np.ndarray  # (3,) light from the sun
-    zenith: np.ndarray
-    horizon: np.ndarray
-    glow: float  # sun halo strength in the sky
-    disc: float  # sun disc brightness (0 when overcast)
-    cloud: float
-    cloud_colour: np.ndarray
-    beta: float  # fog extinction per metre
-    wet: float
-    rain: float
-    noise: float  # sensor noise sigma (0-255 units)
-    albedo: np.ndarray = field(default=None)  # (classes, 3)
-    grain: np.ndarray = field(default=None)  # (classes,) texture amplitude
-
-
-# Ground albedo per class (linear-ish 0-1) and texture amplitude.
-_ALBEDO = {Ground.OFFROAD: (0.20, 0.33, 0.12), Ground.ROAD: (0.22, 0.22, 0.23), Ground.KERB: (0.33, 0.33, 0.33),
-           Ground.SIDEWALK: (0.52, 0.50, 0.46), Ground.LANE_DASHED: (0.80, 0.80, 0.78),
-           Ground.LANE_CENTRE: (0.78, 0.62, 0.12), Ground.CROSSWALK: (0.82, 0.82, 0.80),
-           Ground.STOP_LINE: (0.82, 0.82, 0.80)}
-_GRAIN = {Ground.OFFROAD: 0.30, Ground.ROAD: 0.10, Ground.KERB: 0.08, Ground.SIDEWALK: 0.10}
-_WETTABLE = np.array([c in (Ground.ROAD, Ground.KERB, Ground.LANE_DASHED, Ground.LANE_CENTRE, Ground.CROSSWALK,
-                            Ground.STOP_LINE, Ground.SIDEWALK) for c in Ground], np.float32)
-
-
-@lru_cache(maxsize=32)
-def _look(weather) -> _Look:
-    alt = np.radians(weather.sun_altitude)
-    sun = np.array([np.cos(alt) * np.cos(SUN_AZIMUTH), np.cos(alt) * np.sin(SUN_AZIMUTH), np.sin(alt)])
-    warm = float(np.clip(1 - (weather.sun_altitude - 5) / 40, 0, 1))
-    cloud = weather.cloudiness / 100
-    rain = weather.precipitation / 100
-    wet = weather.wetness / 100
-    fog = weather.fog_density / 100
-    sun_colour = _lerp((1.0, 0.97, 0.90), (1.0, 0.52, 0.24), warm)
-    overcast = _lerp((0.62, 0.64, 0.67), (0.56, 0.50, 0.50), warm) * (1 - 0.35 * rain)
-    k = min(1.0, cloud ** 0.8 * 0.95)
-    zenith = _lerp(_lerp((0.22, 0.45, 0.85), (0.21, 0.30, 0.56), warm), overcast * 0.92, k)
-    horizon = _lerp(_lerp((0.70, 0.82, 0.95), (1.00, 0.60, 0.32), warm), overcast, k)
-    clear = 1 - 0.92 * cloud
-    direct = sun_colour * (0.85 * clear * (1 - 0.3 * rain))
-    amb_strength = (0.42 + 0.05 * warm) * (1 - 0.25 * rain) * (1 + 0.25 * cloud)
-    ambient = amb_strength * _lerp((1.0, 1.0, 1.0), horizon / max(horizon.max(), 1e-3), 0.35)
-    cloud_colour = _lerp((0.96, 0.96, 0.97), (1.0, 0.78, 0.62), 0.7 * warm) * (0.95 - 0.35 * cloud - 0.2 * rain)
-    look = _Look(sun=sun, sun_colour=sun_colour, ambient=ambient.astype(np.float32), direct=direct.astype(np.float32),
-                 zenith=zenith, horizon=horizon, glow=(0.15 + 0.55 * warm) * (1 - 0.85 * cloud),
-                 disc=3.0 * max(0.0, 1 - 1.4 * cloud), cloud=cloud, cloud_colour=cloud_colour,
-                 beta=0.0007 + 0.020 * fog + 0.012 * rain, wet=wet, rain=rain, noise=1.8 + 3.0 * rain)
-    albedo = np.array([_ALBEDO[c] for c in Ground], np.float32)
-    albedo *= (1 - (0.6 * wet) * _WETTABLE)[:, None]  # wet surfaces are darker
-    look.albedo = albedo
-    look.grain = np.array([_GRAIN.get(c, 0.04) for c in Ground], np.float32)
-    return look
-
-
-@lru_cache(maxsize=1)
-def _noise_texture(size: int = 256) -> np.ndarray:
-    """Tileable smooth value noise, rank-normalised to uniform [0, 1) (clouds, grass, puddles)."""
-    from scipy.ndimage import gaussian_filter
-
-    rng = np.random.default_rng(12345)
-    base = rng.standard_normal((size, size))
-    n = gaussian_filter(base, 8, mode="wrap") + 0.15 * gaussian_filter(base, 2.5, mode="wrap")
-    n += 0.5 * gaussian_filter(rng.standard_normal((size, size)), 4, mode="wrap")
-    ranks = np.argsort(np.argsort(n, axis=None)).reshape(size, size)
-    return (ranks / ranks.size).astype(np.float32)
-
-
-@lru_cache(maxsize=1)
-def _textures() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Flat textures: per-pixel grain (256 x 256, uniform -0.5..0.5) and the smooth noise
-    upsampled bilinearly to 1024 x 1024 (so that a nearest lookup is as smooth as bilinear), as
-    float and quantised to uint8 (for per-weather lookup tables)."""
-    from scipy.ndimage import zoom
-
-    grain = np.random.default_rng(777).uniform(-0.5, 0.5, 256 * 256).astype(np.float32)
-    smooth = zoom(_noise_texture(), 4, order=1, mode="grid-wrap", grid_mode=True).astype(np.float32).reshape(-1)
-    return grain, smooth, np.clip(np.round(smooth * 255), 0, 255).astype(np.uint8)
-
-
-_SHIRTS = np.array([(0.70, 0.12, 0.12), (0.15, 0.30, 0.65), (0.85, 0.75, 0.20), (0.20, 0.55, 0.25),
-                    (0.85, 0.85, 0.85), (0.45, 0.20, 0.55), (0.90, 0.45, 0.10), (0.12, 0.12, 0.14)], np.float32)
-_TROUSERS = np.array([(0.10, 0.12, 0.25), (0.20, 0.20, 0.20), (0.40, 0.32, 0.22), (0.55, 0.55, 0.58)], np.float32)
-_SKIN = np.array([(0.85, 0.68, 0.55), (0.60, 0.42, 0.30), (0.38, 0.25, 0.18)], np.float32)
-_LAMP_ON = np.array([(1.6, 0.12, 0.08), (1.6, 1.05, 0.10), (0.15, 1.5, 0.45)], np.float32)
-_LAMP_OFF = np.array([(0.16, 0.04, 0.04), (0.16, 0.13, 0.03), (0.03, 0.14, 0.06)], np.float32)
-
-
-# ---------------------------------------------------------------- renderer
 class CameraRenderer:
     """Renders `world` through the camera of `cfg`; the ground raster is the town's (cached)."""
 
@@ -296,13 +42,13 @@ class CameraRenderer:
         self.g_y = gp[:, 1].astype(np.float32)
         self.g_t = t.astype(np.float32)
         self.g_fresnel = (0.02 + 0.98 * (1 + dz[n:]) ** 5).astype(np.float32)  # Schlick, water
-        self.g_fade = _smoothstep(0.7 * GROUND_DISTANCE, GROUND_DISTANCE, self.g_t).astype(np.float32)
+        self.g_fade = smoothstep(0.7 * GROUND_DISTANCE, GROUND_DISTANCE, self.g_t).astype(np.float32)
         self.sky_el = (np.clip(dz[:n], 0.0, 1.0) ** 0.5).astype(np.float32)
         self.n_cloud = nc = int(np.count_nonzero(dz > 0.01))
         dist = 1000.0 / dz[:nc]  # to the cloud layer, 1 km up; offsets in fine texels (60 m per base texel)
         self.c_px = (d[:nc, 0] * dist * (4 / 60.0)).astype(np.float32)
         self.c_py = (d[:nc, 1] * dist * (4 / 60.0)).astype(np.float32)
-        self.c_fade = _smoothstep(0.01, 0.12, dz[:nc]).astype(np.float32)
+        self.c_fade = smoothstep(0.01, 0.12, dz[:nc]).astype(np.float32)
         rng = np.random.default_rng(2024)
         self.noise_tile = rng.standard_normal((3, h + 16, w + 16)).astype(np.float32)
         self._looks: dict = {}
@@ -320,17 +66,17 @@ class CameraRenderer:
                 "pole": np.array([POLE_WIDTH / 2, POLE_WIDTH / 2, 0.0, POLE_HEIGHT]),
                 "head": np.array([d / 2, wd / 2, POLE_HEIGHT, POLE_HEIGHT + ht])}
 
-    def _weather_arrays(self, weather) -> tuple[_Look, dict]:
+    def _weather_arrays(self, weather) -> tuple[Look, dict]:
         """What depends on the weather and the config only, computed once per pair. Colours are
         planar, (3, pixels): numpy broadcasts a per-pixel factor over long rows much faster."""
         if weather not in self._looks:
             if len(self._looks) >= 4:  # about 11 MB each at 320 x 832: keep the last few
                 self._looks.pop(next(iter(self._looks)))
-            look = _look(weather)
+            look = look_of(weather)
             n = self.n_sky
             haze = float(1 - np.exp(-look.beta * 600))
             hz = haze * (1 - self.sky_el)
-            grad = _lerp(look.horizon[:, None], look.zenith[:, None], self.sky_el[None])
+            grad = lerp(look.horizon[:, None], look.zenith[:, None], self.sky_el[None])
             fog = np.maximum(1 - np.exp(-look.beta * self.g_t), self.g_fade).astype(np.float32)
             dz = self.rays[n:, 2]
             q = np.arange(256) / 255.0  # the smooth noise, quantised
@@ -341,7 +87,7 @@ class CameraRenderer:
                 "keep": (1 - fog).astype(np.float32),
                 "fog": fog,
                 "fog_h": (fog[None] * look.horizon[:, None]).astype(np.float32),
-                "refl_sky": (_lerp(look.horizon[:, None], look.zenith[:, None], up) *
+                "refl_sky": (lerp(look.horizon[:, None], look.zenith[:, None], up) *
                              (0.85 - 0.3 * look.rain)).astype(np.float32),
                 "refl_a": (0.4 * look.wet * np.minimum(2 * self.g_fresnel + 0.1, 1)).astype(np.float32),
                 "refl_b": (0.9 * self.g_fresnel).astype(np.float32),
@@ -350,9 +96,9 @@ class CameraRenderer:
                 "shadow": (np.ascontiguousarray((look.albedo * look.ambient).T, np.float32)
                            if float(look.direct.max()) * look.sun[2] > 0.08 and look.sun[2] > 0.05 else None),
                 "noise": (self.noise_tile * np.float32(look.noise / 255.0)),
-                "cloud_cover": _smoothstep(1 - look.cloud - 0.12, 1 - look.cloud + 0.18, q).astype(np.float32),
+                "cloud_cover": smoothstep(1 - look.cloud - 0.12, 1 - look.cloud + 0.18, q).astype(np.float32),
                 "cloud_shade": np.ascontiguousarray(((0.85 + 0.15 * q)[:, None] * look.cloud_colour).T, np.float32),
-                "puddle": _smoothstep(1 - 0.35 * look.wet, 1.02 - 0.35 * look.wet, q).astype(np.float32),
+                "puddle": smoothstep(1 - 0.35 * look.wet, 1.02 - 0.35 * look.wet, q).astype(np.float32),
             })
         return self._looks[weather]
 
@@ -372,7 +118,7 @@ class CameraRenderer:
         halo = np.exp((cos_sun - 1) * np.float32(6.0)) * np.float32(look.glow)  # sun halo, sky and haze
         n = self.n_sky
         img = np.empty((3, h * w), np.float32)
-        grain_tex, smooth, smooth_u8 = _textures()
+        grain_tex, smooth, smooth_u8 = textures()
         # Sky: gradient with haze, sun halo and disc, clouds.
         sky = img[:, :n]
         np.multiply(sc, halo[:n] + pre["sky_disc"] * (cos_sun[:n] > 0.99985), out=sky)
@@ -408,7 +154,7 @@ class CameraRenderer:
                 g[:, shade] = np.take(pre["shadow"], cls[shade], axis=1) * bright[shade]
         if look.wet > 0:
             puddle = pre["puddle"][smooth_u8[((row & 1023) << 10) | (col & 1023)].astype(np.intp)]
-            refl = _WETTABLE[cls] * (pre["refl_a"] + pre["refl_b"] * puddle)
+            refl = WETTABLE[cls] * (pre["refl_a"] + pre["refl_b"] * puddle)
             mirror = np.array([sun_e[0], sun_e[1], -sun_e[2]], np.float32)
             ms = self.rays[n:] @ mirror - np.float32(1)
             glint = np.exp(ms * np.float32(6.0)) * np.float32(look.glow * 1.5)
@@ -438,7 +184,7 @@ class CameraRenderer:
             return out, label.reshape(h, w)
         return out
 
-    def _rain(self, img: np.ndarray, look: _Look, rng: np.random.Generator) -> None:
+    def _rain(self, img: np.ndarray, look: Look, rng: np.random.Generator) -> None:
         """Thin bright streaks, slanted, a tenth of the image high (img is (3, N) planar)."""
         h, w = self.shape
         n = int(look.rain * h * w / 200)
@@ -473,14 +219,14 @@ class CameraRenderer:
             x, y = p.position
             if (x - ex) ** 2 + (y - ey) ** 2 > lim2:
                 continue
-            rows.append((x, y, 0.0, PEDESTRIAN_SIZE[0] / 2, PEDESTRIAN_SIZE[1] / 2, 0.0, PEDESTRIAN_SIZE[2], _PED,
+            rows.append((x, y, 0.0, PEDESTRIAN_SIZE[0] / 2, PEDESTRIAN_SIZE[1] / 2, 0.0, PEDESTRIAN_SIZE[2], KIND_PEDESTRIAN,
                          LABEL_PEDESTRIAN + p.id, 0, 0, 0, p.id))
         for i, o in enumerate(getattr(world, "obstacles", ())):
             x, y = o.position
             if (x - ex) ** 2 + (y - ey) ** 2 > lim2:
                 continue
             if o.kind == "barrier":
-                rows.append((x, y, o.heading, o.length / 2, o.width / 2, 0.0, BARRIER_HEIGHT, _BARRIER,
+                rows.append((x, y, o.heading, o.length / 2, o.width / 2, 0.0, BARRIER_HEIGHT, KIND_BARRIER,
                              LABEL_OBSTACLE + i, 0.9, 0.4, 0.05, 0))
             else:
                 for bx, by, hx, hy, z0, z1, kind in car_boxes(o.position, o.heading, o.length, o.width):
@@ -492,11 +238,11 @@ class CameraRenderer:
             for k in np.nonzero(d2 < lim2)[0]:
                 j, nb, (x, y), yaw = self.light_poses[k]
                 state = signals.state(j, nb) if signals is not None else None
-                code = _STATE.get(state, -1)
+                code = LIGHT_STATE.get(state, -1)
                 hp, hh = L["pole"], L["head"]
                 code_k = LABEL_TRAFFIC_LIGHT + int(k)
-                rows.append((x, y, yaw, hp[0], hp[1], hp[2], hp[3], _POLE, code_k, 0.28, 0.28, 0.30, 0))
-                rows.append((x, y, yaw, hh[0], hh[1], hh[2], hh[3], _HEAD, code_k, 0.12, 0.12, 0.11, code))
+                rows.append((x, y, yaw, hp[0], hp[1], hp[2], hp[3], KIND_POLE, code_k, 0.28, 0.28, 0.30, 0))
+                rows.append((x, y, yaw, hh[0], hh[1], hh[2], hh[3], KIND_HEAD, code_k, 0.12, 0.12, 0.11, code))
         if not rows:
             return None
         a = np.array(rows, np.float64)
@@ -575,7 +321,7 @@ class CameraRenderer:
             return np.zeros(0, np.int64)
         sel = np.nonzero(near)[0]
         X, Y, Z = -(gy[sel] - cam[1]), np.full((len(sel), 8), cam[2]), gx[sel] - cam[0]
-        c0, c1, r0, r1, ok = self._screen_bounds(X, Y, Z, _ALL_PAIRS)
+        c0, c1, r0, r1, ok = self._screen_bounds(X, Y, Z, CORNER_PAIRS)
         r0 = np.maximum(r0, n // self.shape[1])  # ground rows only
         ok &= r1 > r0
         if not ok.any():
@@ -617,7 +363,7 @@ class CameraRenderer:
         # Corners in the camera frame (x right = -y_ego, y down = -z_ego, z forward = x_ego).
         px, py, pz = self._corners(bx, by, cy_, sy_, hx, hy, z0, z1)
         X, Y, Z = -(py - cam[1]), -(pz - cam[2]), px - cam[0]  # (m, 8)
-        c0, c1, r0, r1, ok = self._screen_bounds(X, Y, Z, _EDGES)
+        c0, c1, r0, r1, ok = self._screen_bounds(X, Y, Z, BOX_EDGES)
         if not ok.any():
             return
         obj, pix = self._windows(c0, c1, r0, r1, ok)
@@ -686,7 +432,7 @@ class CameraRenderer:
 
     def _texture(self, kind, extra, axis, sgn, lx, ly, lz, hx, hy, base, emit, look, light) -> None:
         """Windows, lights, wheels on cars; clothes on pedestrians; lamps on light heads; stripes."""
-        car = kind == _CAR
+        car = kind == KIND_CAR
         side = axis == 1
         ends = axis == 0
         if car.any():
@@ -701,27 +447,27 @@ class CameraRenderer:
             emit[back] = (0.25, 0.0, 0.0)
             base[front] = (0.85, 0.85, 0.78)
             emit[front] = (0.2, 0.2, 0.18)
-        cab = kind == _CABIN
+        cab = kind == KIND_CABIN
         if cab.any():
             # Glass all round below the roof, between pillars 0.12 m wide.
             glass = cab & (side | ends) & (lz > 0.05) & (lz < 0.5) & np.where(side, np.abs(lx) < hx - 0.12,
                                                                               np.abs(ly) < hy - 0.12)
             base[glass] = (0.07, 0.09, 0.12)
             emit[glass] = 0.22 * look.horizon * (0.6 + 0.8 * lz[glass, None])
-        ped = kind == _PED
+        ped = kind == KIND_PEDESTRIAN
         if ped.any():
             pid = extra[ped]
             z = lz[ped]
-            col = np.where((z < 0.85)[:, None], _TROUSERS[pid % len(_TROUSERS)],
-                           np.where((z < 1.52)[:, None], _SHIRTS[pid % len(_SHIRTS)], _SKIN[(pid // 3) % len(_SKIN)]))
+            col = np.where((z < 0.85)[:, None], TROUSERS[pid % len(TROUSERS)],
+                           np.where((z < 1.52)[:, None], SHIRTS[pid % len(SHIRTS)], SKIN[(pid // 3) % len(SKIN)]))
             hair = (z > 1.72)
             col[hair] = (0.08, 0.06, 0.05)
             base[ped] = col
-        bar = kind == _BARRIER
+        bar = kind == KIND_BARRIER
         if bar.any():
             stripe = (np.floor((ly[bar] + lz[bar] + 5.0) / 0.35).astype(np.int64) % 2) == 0
             base[np.nonzero(bar)[0][stripe]] = (0.9, 0.9, 0.88)
-        head = (kind == _HEAD)
+        head = (kind == KIND_HEAD)
         if head.any():
             face = head & ends & (sgn > 0)  # the face towards the approaching traffic
             if face.any():
@@ -733,6 +479,4 @@ class CameraRenderer:
                 fi, slot = fi[inside], slot[inside]
                 on = extra[fi] == slot
                 base[fi] = 0.0
-                emit[fi] = np.where(on[:, None], _LAMP_ON[slot], _LAMP_OFF[slot])
-
-
+                emit[fi] = np.where(on[:, None], LAMP_ON[slot], LAMP_OFF[slot])
