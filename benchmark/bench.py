@@ -252,13 +252,14 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
     from benchmark.data.collection import collect
     from benchmark.data.dataset import SequenceDataset
     from benchmark.train.breakdown import breakdown, table
-    from benchmark.train.loop import collate, data_needs, optimizer_for, resolve_precision
+    from benchmark.models.baselines.common import TeacherStudent
+    from benchmark.train.loop import collate, optimizer_for, resolve_precision
 
     cfg, profile, tcfg, model = _training_setup(profile_name, model_name, kernels_name)
     optimizer = optimizer_for(model, tcfg)
     precision = resolve_precision(tcfg.precision, torch.device("cpu"))
     T = tcfg.sequence_length if cfg.model.get("recurrent", True) else 1
-    window, fields = data_needs(model, T)
+    window, fields = model.window(T), model.fields
     B = tcfg.batch_size
     with tempfile.TemporaryDirectory(prefix="mile-bench-breakdown-") as tmp:
         data_cfg = replace(profile.data, episodes=2, frames=max(40, 2 * window * B // 2 + window))
@@ -271,7 +272,7 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
     params = sum(p.numel() for p in model.parameters()) / 1e6
     print(f"training breakdown, profile {profile_name}: {model_name} {params:.1f}M parameters, batch {B} x {window} "
           f"frames, {precision}, {tcfg.threads} threads, {kernels_of(kernels_name or profile.kernels)}")
-    phases = [("teacher", 0.0), ("student", 1.0)] if hasattr(model, "set_progress") else [("", None)]
+    phases = [("teacher", 0.0), ("student", 1.0)] if isinstance(model, TeacherStudent) else [("", None)]
     for label, progress in phases:
         if progress is not None:
             model.set_progress(progress)

@@ -7,8 +7,9 @@ folder on the config search path and name it like the package's models:
     MILE_BENCH_CONFIG_PATH=examples/conf python -m benchmark.train model=tiny_cnn profile=ci out=runs/tiny
     MILE_BENCH_CONFIG_PATH=examples/conf python -m benchmark.drive --agent tiny_cnn --checkpoint runs/tiny
 
-The protocol is the baselines' (benchmark/models/baselines/cilrs.py): a dataclass `Config`, the
-constructor `(config, sensors)`, the shard `fields` it trains on, the `inputs` it reads when it
+The protocol is the baselines' (benchmark/models/baselines/cilrs.py): a subclass of `Trainable`
+(benchmark/models/trainable.py: what the training loop asks, with defaults), a dataclass `Config`,
+the constructor `(config, sensors)`, the shard `fields` it trains on, the `inputs` it reads when it
 drives, `act(**inputs) -> {"action": (N, 2) in [-1, 1]}`, `forward(batch)` and `losses(batch)`
 with a "total"."""
 
@@ -19,6 +20,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from benchmark.models.trainable import Trainable
+
 
 @dataclass(frozen=True)
 class TinyCnnConfig:
@@ -26,7 +29,7 @@ class TinyCnnConfig:
     route_channels: int = 16
 
 
-class TinyCnn(nn.Module):
+class TinyCnn(Trainable):
     Config = TinyCnnConfig
     fields = ("image", "route_map", "speed", "action")
     inputs = ("image", "route_map", "speed")

@@ -99,7 +99,7 @@ class A:
 
 @pytest.mark.parametrize("text, message", [
     ("name: mine\nentry: examples.nothing:Model\n", "model mine: entry 'examples.nothing:Model': ModuleNotFoundError"),
-    ("name: mine\nentry: examples.red_brake:RedBrake\n", "needs a dataclass Config"),
+    ("name: mine\nentry: examples.red_brake:RedBrake\n", "must subclass benchmark.models.trainable.Trainable"),
     ("name: mine\n", "unknown model 'mine'"),
 ])
 def test_a_users_model_config_that_names_no_model_exits_2(tmp_path, monkeypatch, capsys, text, message):

@@ -35,6 +35,7 @@ from benchmark.models.losses import LossConfig, action_loss, bev_losses, kl_bala
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.policy import Policy
 from benchmark.models.rssm import Rssm, RssmConfig
+from benchmark.models.trainable import Trainable
 
 IMAGE_MEAN = (0.485, 0.456, 0.406)
 IMAGE_STD = (0.229, 0.224, 0.225)
@@ -61,7 +62,7 @@ class MileConfig:
             raise ConfigError("model.route_to_encoder=false needs model.route_to_policy=true: the route must reach the policy")
 
 
-class Mile(nn.Module):
+class Mile(Trainable):
     def __init__(self, cfg: MileConfig, K: np.ndarray, M: np.ndarray, image_shape: tuple[int, int],
                  bev_size: int, route_size: int) -> None:
         super().__init__()

@@ -14,6 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
 from benchmark.config import ConfigError, build
+from benchmark.models.trainable import Trainable
 from benchmark.sensors.camera import extrinsics, intrinsics
 from benchmark.sensors.suite import SensorConfig
 
@@ -67,6 +68,9 @@ def entry_of(name: str, cfg: dict) -> Entry:
         cls = getattr(importlib.import_module(module), attr)
     except (ImportError, AttributeError, ValueError) as err:
         raise ConfigError(f"model {name}: entry {target!r}: {type(err).__name__}: {err}") from None
+    if not (isinstance(cls, type) and issubclass(cls, Trainable)):
+        raise ConfigError(f"model {name}: {target} must subclass benchmark.models.trainable.Trainable, the training "
+                          "loop's protocol (docs/agents.md)")
     config = getattr(cls, "Config", None)
     if not (isinstance(config, type) and dataclasses.is_dataclass(config)):
         raise ConfigError(f"model {name}: {target} needs a dataclass Config of its settings")

@@ -7,16 +7,12 @@ epoch), so a resumed run sees exactly the batches an uninterrupted run would, an
 states travel in the checkpoint. A finished run resumed with more phases (more on-policy rounds)
 goes on as the run planned with them would have.
 
-A model trains through `losses(batch)` and validates through `forward(batch)["action"]`. Optional
-hooks, used by the baselines (benchmark/models/baselines): `window(T)`, the frames per item when
-its targets need the frames after the T it acts on (waypoints); `fields`, the shard fields it
-reads; `set_progress(p)`, the share of training done, and `phase_ends(steps)`, the step where each
-of its training phases ends (a teacher, then its student: each phase gets its own OneCycle schedule);
-`on_policy`, rounds in which the student drives and the expert labels (the last phases: each
-round's data is collected at its start, with the checkpoint written there, by the agent that
-`make_driver` builds from the run folder; the caller supplies it, as this loop never drives);
-`validation(batch)`, its own open-loop scores when it outputs no action (waypoints); `ppo`, RL
-fine-tuning of a teacher in the simulator at the end of its phase (Roach's coach: train/ppo.py).
+A model is a `Trainable` (benchmark/models/trainable.py: its losses, fields, window, phases, on-policy
+rounds, PPO and validation). `train` runs its phases in order: the offline ones on the expert data
+(`Run.phase_to_end`), PPO of a teacher after its phase (Roach's coach: train/ppo.py), then each
+on-policy round, whose data is collected at its start, with the checkpoint written there, by the
+agent that `make_driver` builds from the run folder (the caller supplies it, as this loop never
+drives).
 """
 
 from __future__ import annotations
@@ -38,10 +34,11 @@ from tqdm import tqdm
 from benchmark import kernels
 from benchmark.config import ConfigError, build, typed
 from benchmark.data.collection import DataConfig, DriverFactory, collect
-from benchmark.data.dataset import FIELDS, SequenceDataset
+from benchmark.data.dataset import SequenceDataset
 from benchmark.models.losses import kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
+from benchmark.models.trainable import Trainable
 from benchmark.profiles import profile_from
 from benchmark.train.checkpoint import TrainingError, save_atomic
 from benchmark.train.ppo import coach_summary, fine_tune
@@ -220,10 +217,92 @@ def on_policy_data(data: DataConfig, on_policy: OnPolicyConfig, r: int) -> DataC
     return replace(data, episodes=on_policy.episodes, seed=data.seed + ROUND_SEED * r, noise=0.0, throttle_noise=0.0)
 
 
+class Run:
+    """One training run's state between steps: model, optimiser, schedule, step, last losses, and
+    where it logs and checkpoints."""
+
+    def __init__(self, model: Trainable, tcfg: TrainConfig, ends: list[int], out: Path, device: torch.device,
+                 precision: str, seed: int, quiet: bool) -> None:
+        self.model, self.tcfg, self.ends, self.out, self.device = model, tcfg, ends, out, device
+        self.precision, self.seed = precision, seed
+        self.optimizer = optimizer_for(model, tcfg)
+        self.scaler = torch.amp.GradScaler(device.type, enabled=precision == "fp16" and device.type == "cuda")
+        self.path = out / CHECKPOINT
+        ckpt = torch.load(self.path, map_location=device, weights_only=False) if self.path.exists() else None
+        self.step = ckpt["step"] if ckpt else 0
+        self.phase = phase_of(self.step, ends)
+        self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase)  # sets the lr: before the optimiser's state
+        self.last: dict[str, float] = {}
+        if ckpt:
+            model.load_state_dict(ckpt["model"])
+            self.optimizer.load_state_dict(ckpt["optimizer"])
+            self.scheduler.load_state_dict(ckpt["scheduler"])
+            if self.scheduler.last_epoch >= self.scheduler.total_steps and self.step < ends[-1]:
+                # A finished run given more phases (say, one more on-policy round): its checkpoint holds
+                # the ended cycle, where a run planned with them switches to the next phase's here.
+                self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase)
+            torch.set_rng_state(ckpt["rng"])
+            self.last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
+        self.quiet = quiet
+
+    def open(self) -> None:
+        """The log and progress bar, once the data is known to load: a damaged shard logs nothing."""
+        trim_log(self.out / "metrics.jsonl", self.step)
+        self.log = open(self.out / "metrics.jsonl", "a")
+        self.bar = tqdm(total=self.ends[-1], initial=self.step, desc=f"train ({self.precision})", unit="it",
+                        disable=self.quiet)
+        self.start = time.perf_counter()
+
+    def save_checkpoint(self) -> None:
+        save_atomic({"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
+                     "scheduler": self.scheduler.state_dict(), "rng": torch.get_rng_state(), "step": self.step,
+                     "loss": self.last}, self.path)
+
+    def phase_to_end(self, data: SequenceDataset, pool: list[int]) -> None:
+        """The steps of the current phase on `data`. Its last step switches to the next phase's
+        schedule before it logs and checkpoints, so a run resumed there starts that phase."""
+        model, tcfg, ends = self.model, self.tcfg, self.ends
+        while self.step < ends[self.phase]:
+            batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, self.step, self.seed)], self.device)
+            model.set_progress(self.step / tcfg.steps)
+            with autocast(self.device, self.precision):
+                losses = model.losses(batch)
+            total = losses["total"]
+            if not torch.isfinite(total):
+                raise TrainingError(f"non-finite loss at step {self.step}: " + ", ".join(
+                    f"{k}={float(v.detach()):.4g}" for k, v in losses.items())
+                    + f"; the last good checkpoint is {self.path}")
+            self.optimizer.zero_grad(set_to_none=True)
+            self.scaler.scale(total).backward()
+            self.scaler.unscale_(self.optimizer)
+            torch.nn.utils.clip_grad_norm_(model.parameters(), tcfg.grad_clip)
+            self.scaler.step(self.optimizer)
+            self.scaler.update()
+            self.scheduler.step()
+            self.step += 1
+            if self.step == ends[self.phase] and self.phase + 1 < len(ends):  # the next phase's own schedule
+                self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase + 1)
+            self.last = {k: float(v.detach()) for k, v in losses.items()}
+            self.bar.update(1)
+            self.bar.set_postfix(loss=f"{self.last['total']:.3f}")
+            if self.step % tcfg.log_every == 0 or self.step in ends:
+                self.log.write(json.dumps({"step": self.step, "lr": self.scheduler.get_last_lr()[0], **self.last,
+                                           "seconds": round(time.perf_counter() - self.start, 2)}) + "\n")
+                self.log.flush()
+            if self.step % tcfg.checkpoint_every == 0 or self.step in ends:
+                self.save_checkpoint()
+
+    def close(self) -> None:
+        self.bar.close()
+        self.log.close()
+
+
 def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
           make_driver: Callable[[Path], DriverFactory] | None = None) -> dict:
-    """Train cfg.model on the profile's data into `out`; resumes from out/checkpoint.pt. A model
-    with on-policy rounds needs `make_driver` (benchmark.evaluate.on_policy.student_driver)."""
+    """Train cfg.model on the profile's data into `out`, phase by phase: the offline phases on the
+    expert data (a teacher's, then its student's), PPO of a teacher after its phase where the model
+    has it, then each on-policy round on the data it collects; resumes from out/checkpoint.pt. A
+    model with on-policy rounds needs `make_driver` (benchmark.evaluate.on_policy.student_driver)."""
     check_config(cfg)
     tcfg = build(TrainConfig, cfg.train, "train")
     profile = profile_from(cfg)
@@ -233,19 +312,18 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     T = sequence_length(cfg)
     seed_everything(int(cfg.seed))
     model = kernels.training_layout(profile.kernels, build_model(cfg.model, profile.sensors).to(device))
-    ends = model.phase_ends(tcfg.steps) if hasattr(model, "phase_ends") else [tcfg.steps]
+    ends = model.phase_ends(tcfg.steps)
     check_phases(ends, tcfg)  # before anything is written
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
-    root = collect(profile.data, data_root, quiet=quiet)
-    train_shards, val_shards = split_shards(root)
-    window, fields = data_needs(model, T)
-    optimizer = optimizer_for(model, tcfg)
-    on_policy = getattr(model, "on_policy", OnPolicyConfig())
+    on_policy = model.on_policy
     first_round = len(ends) - on_policy.rounds  # the phase of on-policy round 1
     if on_policy.rounds and make_driver is None:
         raise TrainingError(f"{cfg.model.name} has {on_policy.rounds} on-policy rounds: training needs a driver "
                             "(run it through python -m benchmark.train or the runner)")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
+    root = collect(profile.data, data_root, quiet=quiet)
+    train_shards, val_shards = split_shards(root)
+    window, fields = model.window(T), model.fields
 
     def training_data(phase: int) -> tuple[SequenceDataset, list[int], list[int]]:
         """The expert data, and the on-policy data of every round up to this phase's (collected
@@ -265,103 +343,47 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz), on_policy_frames
 
     precision = resolve_precision(tcfg.precision, device)
-    scaler = torch.amp.GradScaler(device.type, enabled=precision == "fp16" and device.type == "cuda")
-    last = {}
-    ckpt_path = out / CHECKPOINT
-    ckpt = torch.load(ckpt_path, map_location=device, weights_only=False) if ckpt_path.exists() else None
-    step = ckpt["step"] if ckpt else 0
-    phase = phase_of(step, ends)
-    scheduler = one_cycle(optimizer, tcfg, ends, phase)  # it sets the learning rate: before the optimizer's state
-    if ckpt:
-        model.load_state_dict(ckpt["model"])
-        optimizer.load_state_dict(ckpt["optimizer"])
-        scheduler.load_state_dict(ckpt["scheduler"])
-        if scheduler.last_epoch >= scheduler.total_steps and step < ends[-1]:
-            # A finished run given more phases (say, one more on-policy round): its checkpoint holds
-            # the ended cycle, where a run planned with them switches to the next phase's here.
-            scheduler = one_cycle(optimizer, tcfg, ends, phase)
-        torch.set_rng_state(ckpt["rng"])
-        last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
-    data, pool, on_policy_frames = training_data(phase)
-    trim_log(out / "metrics.jsonl", step)
-    log = open(out / "metrics.jsonl", "a")
-    bar = tqdm(total=ends[-1], initial=step, desc=f"train ({precision})", unit="it", disable=quiet)
+    run = Run(model, tcfg, ends, out, device, precision, int(cfg.seed), quiet)
+    coach_pending = model.ppo is not None and model.ppo.iterations > 0 and run.step <= ends[0]
+    first = run.phase
+    data, pool, on_policy_frames = training_data(first)
+    run.open()
     model.train()
-    start = time.perf_counter()
-
-    def save_checkpoint() -> None:
-        save_atomic({"model": model.state_dict(), "optimizer": optimizer.state_dict(),
-                     "scheduler": scheduler.state_dict(), "rng": torch.get_rng_state(), "step": step,
-                     "loss": last}, ckpt_path)
-
-    ppo = getattr(model, "ppo", None)
-    coach_pending = ppo is not None and ppo.iterations > 0 and step <= ends[0]
-    while step < ends[-1]:
-        if coach_pending and step == ends[0]:  # the coach's offline phase is over: PPO in the simulator
-            fine_tune(model, profile.data, out, quiet=quiet)
-            save_checkpoint()
-            coach_pending = False
-        batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, step, int(cfg.seed))], device)
-        if hasattr(model, "set_progress"):
-            model.set_progress(step / tcfg.steps)
-        with autocast(device, precision):
-            losses = model.losses(batch)
-        total = losses["total"]
-        if not torch.isfinite(total):
-            raise TrainingError(f"non-finite loss at step {step}: " + ", ".join(
-                f"{k}={float(v.detach()):.4g}" for k, v in losses.items())
-                + f"; the last good checkpoint is {ckpt_path}")
-        optimizer.zero_grad(set_to_none=True)
-        scaler.scale(total).backward()
-        scaler.unscale_(optimizer)
-        torch.nn.utils.clip_grad_norm_(model.parameters(), tcfg.grad_clip)
-        scaler.step(optimizer)
-        scaler.update()
-        scheduler.step()
-        step += 1
-        if phase_of(step, ends) != phase:  # the teacher's last step: the student's schedule starts
-            phase += 1
-            scheduler = one_cycle(optimizer, tcfg, ends, phase)
-        last = {k: float(v.detach()) for k, v in losses.items()}
-        bar.update(1)
-        bar.set_postfix(loss=f"{last['total']:.3f}")
-        if step % tcfg.log_every == 0 or step in ends:
-            log.write(json.dumps({"step": step, "lr": scheduler.get_last_lr()[0], **last,
-                                  "seconds": round(time.perf_counter() - start, 2)}) + "\n")
-            log.flush()
-        if step % tcfg.checkpoint_every == 0 or step in ends:
-            save_checkpoint()
-        if step in ends[first_round - 1:-1]:  # an on-policy round starts: the student drives
+    for phase in range(first, len(ends)):
+        run.phase = phase
+        if phase > first and phase >= first_round:  # an on-policy round: the student drives first
             data, pool, on_policy_frames = training_data(phase)
-    bar.close()
-    log.close()
-    result = {"final_loss": last.get("total", math.nan), "steps": step, "precision": precision,
+        if phase == 1 and coach_pending:  # the coach's offline phase is over: PPO in the simulator
+            fine_tune(model, profile.data, out, quiet=quiet)
+            run.save_checkpoint()
+        run.phase_to_end(data, pool)
+    run.close()
+    result = {"final_loss": run.last.get("total", math.nan), "steps": run.step, "precision": precision,
               **({"on_policy_frames": on_policy_frames} if on_policy_frames else {}),
-              **({"coach_ppo": coach_summary(out)} if ppo is not None and ppo.iterations else {}),
+              **({"coach_ppo": coach_summary(out)} if model.ppo is not None and model.ppo.iterations else {}),
               **open_loop(model, root, val_shards, window, fields, device, precision)}
     (out / "result.json").write_text(json.dumps(result, indent=1))
     return result
 
 
-def data_needs(model: torch.nn.Module, T: int) -> tuple[int, tuple[str, ...]]:
-    """(frames per training item, shard fields) of a model: T frames of FIELDS unless it asks."""
-    return (model.window(T) if hasattr(model, "window") else T), getattr(model, "fields", FIELDS)
-
-
 @torch.no_grad()
-def own_scores(model, data: SequenceDataset, device: torch.device, precision: str) -> dict:
-    """The means of a model's own `validation(batch)` scores over held-out windows."""
+def own_scores(model: Trainable, data: SequenceDataset, device: torch.device, precision: str) -> dict | None:
+    """The means of a model's own `validation(batch)` scores over held-out windows; None for a
+    model scored by its actions."""
     scores: dict[str, list[float]] = {}
     for start in range(0, len(data), 8):
         batch = collate([data[i] for i in range(start, min(start + 8, len(data)))], device)
         with autocast(device, precision):
-            for k, v in model.validation(batch).items():
-                scores.setdefault(k, []).append(v)
+            own = model.validation(batch)
+        if own is None:
+            return None
+        for k, v in own.items():
+            scores.setdefault(k, []).append(v)
     return {f"val_{k}": float(np.mean(v)) for k, v in scores.items()}
 
 
 @torch.no_grad()
-def open_loop(model, root: Path, shards: list[str], window: int, fields: tuple[str, ...], device: torch.device,
+def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fields: tuple[str, ...], device: torch.device,
               precision: str) -> dict:
     """Validation action L1, steering correlation, BEV IoU (mean over the classes present) and KL
     on held-out episodes."""
@@ -369,8 +391,8 @@ def open_loop(model, root: Path, shards: list[str], window: int, fields: tuple[s
         return {}
     data = SequenceDataset(root, window, stride=window, fields=fields, shards=shards)
     model.eval()
-    if hasattr(model, "validation"):
-        result = own_scores(model, data, device, precision)
+    result = own_scores(model, data, device, precision)
+    if result is not None:
         model.train()
         return result
     action_err, kl, inter, union, steer = [], [], torch.zeros(8), torch.zeros(8), []

@@ -14,6 +14,7 @@ from torch import nn
 
 from benchmark.models.baselines.common import CameraEncoder, PerceptionConfig, frames_of
 from benchmark.models.encoder import SPEED_SCALE
+from benchmark.models.trainable import Trainable
 
 
 @dataclass(frozen=True)
@@ -29,7 +30,7 @@ def head(c_in: int, hidden: int, c_out: int, dropout: float) -> nn.Sequential:
                          nn.Linear(hidden, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, c_out))
 
 
-class Cilrs(nn.Module):
+class Cilrs(Trainable):
     fields = ("image", "route_map", "speed", "action")
     inputs = ("image", "route_map", "speed")  # what it reads when it drives
 

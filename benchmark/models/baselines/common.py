@@ -16,6 +16,7 @@ from benchmark.models.encoder import SPEED_SCALE, RouteEncoder
 from benchmark.models.mile import IMAGE_MEAN, IMAGE_STD, N_CLASSES
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.baselines.targets import FRAME_SECONDS, waypoints
+from benchmark.models.trainable import Trainable
 from benchmark.sensors.frames import grid_centres, to_pixels
 
 
@@ -133,7 +134,7 @@ def waypoint_scores(predicted: torch.Tensor, target: torch.Tensor) -> dict[str, 
     return {"waypoint_ade": float(error.mean()), "waypoint_fde": float(error[:, -1].mean())}
 
 
-class TeacherStudent:
+class TeacherStudent(Trainable):
     """A privileged teacher trained first, then frozen while its student learns from its outputs
     (LBC's two stages, Roach's coach and IL agent), inside one model and one training loop: the
     loop reports the share of training done (`set_progress`), the model switches at

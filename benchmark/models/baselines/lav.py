@@ -23,6 +23,7 @@ from benchmark.models.encoder import SPEED_SCALE, EncoderConfig, ImageEncoder, R
 from benchmark.models.lift_splat import LiftConfig, LiftSplat
 from benchmark.models.losses import LossConfig
 from benchmark.models.mile import N_CLASSES
+from benchmark.models.trainable import Trainable
 from benchmark.sensors.camera import extrinsics, intrinsics
 
 
@@ -128,7 +129,7 @@ class Planner(nn.Module):
         return paths, out[..., M * K * 2:], crops
 
 
-class Lav(nn.Module):
+class Lav(Trainable):
     acts_in_batches = False  # act() reads one frame: each has its own number of detected agents
     fields = ("image", "lidar", "speed", "route_map", "route", "vehicles", "bev", "centre")
     inputs = ("image", "lidar", "speed", "route_map")

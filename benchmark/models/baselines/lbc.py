@@ -82,7 +82,7 @@ class CameraStudent(nn.Module):
 PRIVILEGED = ("bev", "route_map", "speed")  # what the teacher reads
 
 
-class Lbc(TeacherStudent, nn.Module):
+class Lbc(TeacherStudent):
     fields = ("image", "route_map", "speed", "bev", "route")
     inputs = ("image", "route_map", "speed")
     # Its released agent's desired speed is the mean spacing of all the waypoints, not of the first

@@ -132,7 +132,7 @@ def mean_action(concentration: torch.Tensor) -> torch.Tensor:
 PRIVILEGED = ("bev", "route_map", "speed", PREVIOUS_ACTION)  # what the coach reads
 
 
-class Roach(TeacherStudent, nn.Module):
+class Roach(TeacherStudent):
     fields = ("image", "route_map", "speed", "action", "bev", "route", "vehicles", "light", PREVIOUS_ACTION)
     inputs = ("image", "route_map", "speed")
 

@@ -17,6 +17,7 @@ from torch import nn
 from benchmark.models.baselines.common import WaypointConfig, frames_of, normalise, waypoint_scores
 from benchmark.models.blocks import ResNet
 from benchmark.models.encoder import SPEED_SCALE
+from benchmark.models.trainable import Trainable
 
 
 @dataclass(frozen=True)
@@ -61,7 +62,7 @@ class Fusion(nn.Module):
                 lidar + F.interpolate(b, size=lidar.shape[-2:], mode="bilinear", align_corners=False))
 
 
-class Transfuser(nn.Module):
+class Transfuser(Trainable):
     fields = ("image", "lidar", "speed", "route")
     inputs = ("image", "lidar", "speed", "route")  # `route`: its farthest point is the target point
     creeps = True  # its released agent's stuck detector (benchmark/evaluate/baseline_agents.py: Creep)
