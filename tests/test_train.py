@@ -111,8 +111,8 @@ def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrup
 @pytest.mark.parametrize("mode", ["reset", "recurrent", "recurrent_noise"])
 def test_deployment_modes_drive(uninterrupted, mode):
     model, profile, cfg = load_checkpoint(uninterrupted)
-    agent = MileAgent(model, profile.sensors, mode, sequence_length=4, bev_iou=True)
-    result = drive_route(lambda slots: agent, "Town02", "WetSunset", 0, 0, profile)
+    result = drive_route(lambda slots: MileAgent(model, profile.sensors, mode, sequence_length=4, bev_iou=True,
+                                                 slots=slots), "Town02", "WetSunset", 0, 0, profile)
     assert result["inference_hz"] > 0 and 0 <= result["bev_iou"] <= 100
     assert result["steps"] > 0
 
