@@ -16,7 +16,7 @@ every shard field and is scored by its actions. A model overrides what it needs:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import torch
 from torch import nn
@@ -24,14 +24,16 @@ from torch import nn
 from benchmark.data.dataset import FIELDS
 from benchmark.models.on_policy import OnPolicyConfig
 
-if TYPE_CHECKING:
-    from benchmark.models.baselines.roach import PpoConfig
+class Ppo(Protocol):
+    """What the loop reads of a model's PPO settings (Roach's: benchmark/models/baselines/roach.py)."""
+
+    iterations: int
 
 
 class Trainable(nn.Module):
     fields: tuple[str, ...] = FIELDS
     on_policy: OnPolicyConfig = OnPolicyConfig()
-    ppo: PpoConfig | None = None
+    ppo: Ppo | None = None
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         raise NotImplementedError(f"{type(self).__name__} must define losses(batch)")
