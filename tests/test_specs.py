@@ -208,3 +208,17 @@ def test_an_evaluation_key_holds_its_repeats_batch_and_scoring_rules_and_a_train
     data_key = plan.units["collect"][0].key
     trimmed = {**config, "eval": {k: v for k, v in config["eval"].items() if k not in ("repeats", "batch")}}
     assert config_hash(config, data_key) == config_hash(trimmed, data_key) == plan.units["train"][0].key
+
+
+def test_an_evaluation_is_priced_per_route_and_repeat(tmp_path):
+    """A record of one repeat prices a drive; an evaluation of three repeats costs three times it."""
+    from benchmark.specs.costs import CostModel
+
+    settings = [{"town": "Town05", "routes": [0, 1]}]
+    record = {"stage": "evaluate", "status": "done", "hash": "a", "wall_seconds": 40.0,
+              "payload": {"agent": "expert", "settings": settings}}
+    write_json(tmp_path / "spec" / "ci" / "evaluate-a.json", record)
+    costs = CostModel.from_records(tmp_path, "ci", {"collect": 1, "train": 1, "route": 1}, 1)
+    for repeats, seconds in ((1, 40.0), (3, 120.0)):
+        unit = Unit("evaluate", f"b{repeats}", "e", {"agent": "expert", "settings": settings, "repeats": repeats})
+        assert costs.seconds(unit) == (seconds, "similar")

@@ -31,7 +31,8 @@ def training_steps(config: dict) -> int:
 
 
 def _routes(payload: dict) -> int:
-    return sum(len(s["routes"]) for s in payload.get("settings", []))
+    """Routes an evaluation drives: its settings' routes, each `repeats` times."""
+    return sum(len(s["routes"]) for s in payload.get("settings", [])) * payload.get("repeats", 1)
 
 
 def _frames(payload: dict) -> int:
