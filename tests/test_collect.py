@@ -126,3 +126,16 @@ def test_labels_counts_braking_and_going_at_standstill(tmp_path, capsys):
     assert first == {"frames": 4, "standing": 3, "brake": 2, "brake_mean": -0.75, "go": 1}
     assert labels.standing_labels(sets[1])["brake"] == 0
     assert labels.main([str(tmp_path / "nothing")]) == 2 and "neither a data set" in capsys.readouterr().err
+
+
+def test_the_pulses_peak_scales_every_pulse():
+    """`throttle_noise_peak` (DataConfig) is the pulses' amplitude: the same draws at half the peak
+    give half of every perturbation."""
+    from benchmark.data.collection import PulseNoise
+
+    full, half = (PulseNoise(0.5, peak, np.random.default_rng(4)) for peak in (0.4, 0.2))
+    values = np.array([[full(), half()] for _ in range(200)])
+    assert np.abs(values[:, 0]).max() > 0.1 and np.abs(values[:, 0]).max() <= 0.4
+    assert np.allclose(values[:, 1], values[:, 0] / 2)
+    assert replace(TINY, throttle_noise_peak=0.2).digest() != TINY.digest()
+    assert replace(TINY, expert_stop_braking=3.0).digest() != TINY.digest()

@@ -88,6 +88,9 @@ def test_start_weight_counts_the_frames_that_leave_a_stop():
     assert float(action_loss(action, target, speed, LossConfig())) == pytest.approx((0.4 + 0.3 + 0.2) / 3)
     weighted = action_loss(action, target, speed, LossConfig(start_weight=5.0))
     assert float(weighted) == pytest.approx((5 * 0.4 + 0.3 + 0.2) / 7)
+    # `start_speed` is where standing ends: at 3.5 m/s frame 1 stands too and leaves a stop
+    wider = action_loss(action, target, speed, LossConfig(start_weight=5.0, start_speed=3.5))
+    assert float(wider) == pytest.approx((5 * 0.4 + 5 * 0.3 + 0.2) / 11)
 
 
 def test_sigma_and_observation_dropout_frequency():
