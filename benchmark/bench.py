@@ -251,8 +251,8 @@ def bench_breakdown(profile_name: str, model_name: str, steps: int, kernels_name
 
     from benchmark.data.collection import collect
     from benchmark.data.dataset import SequenceDataset
-    from benchmark.train.breakdown import breakdown, table
     from benchmark.models.baselines.common import TeacherStudent
+    from benchmark.train.breakdown import breakdown, table
     from benchmark.train.loop import collate, optimizer_for, resolve_precision
 
     cfg, profile, tcfg, model = _training_setup(profile_name, model_name, kernels_name)

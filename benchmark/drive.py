@@ -22,7 +22,7 @@ from pathlib import Path
 from benchmark.cli import add_profile, add_town, add_weather
 from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
-from benchmark.evaluate.closed_loop import drive_routes
+from benchmark.evaluate.closed_loop import REPEAT_SEED_STRIDE, drive_routes
 from benchmark.evaluate.video import ROUTES as VIDEO_ROUTES, VideoConfig
 from benchmark.evaluate.user_agents import AgentError, Slots, is_import_path, load_class
 from benchmark.metrics import collision_sides
@@ -63,8 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--routes", default="all", help="'all' or comma-separated route indices of the town, e.g. 0,3,7")
     add_profile(ap, why="a checkpoint's own profile wins")
     ap.add_argument("--seed", type=int, default=0, help="traffic seed (default 0)")
-    ap.add_argument("--repeats", type=int, default=1,
-                    help="drive each route this many times, repeat r in the traffic of seed + 1000 r (default 1)")
+    ap.add_argument("--repeats", type=int, default=1, help="drive each route this many times, repeat r in the "
+                    f"traffic of seed + {REPEAT_SEED_STRIDE} r (default 1)")
     ap.add_argument("--json", default=None, help="write the results here (its folder must exist)")
     ap.add_argument("--checkpoint", default=None, help="run folder of a trained model (--agent mile)")
     ap.add_argument("--mode", default="recurrent", help="deployment mode: " + ", ".join(MODES))

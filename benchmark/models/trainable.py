@@ -16,6 +16,7 @@ every shard field and is scored by its actions. A model overrides what it needs:
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Protocol
 
 import torch
@@ -24,19 +25,21 @@ from torch import nn
 from benchmark.data.dataset import FIELDS
 from benchmark.models.on_policy import OnPolicyConfig
 
+
 class Ppo(Protocol):
     """What the loop reads of a model's PPO settings (Roach's: benchmark/models/baselines/roach.py)."""
 
     iterations: int
 
 
-class Trainable(nn.Module):
+class Trainable(nn.Module, ABC):
     fields: tuple[str, ...] = FIELDS
     on_policy: OnPolicyConfig = OnPolicyConfig()
     ppo: Ppo | None = None
 
+    @abstractmethod
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-        raise NotImplementedError(f"{type(self).__name__} must define losses(batch)")
+        """The losses of a batch of windows, their sum as "total"."""
 
     def window(self, T: int) -> int:
         return T

@@ -93,7 +93,8 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
     # Routes driven at once change a learned agent's floats (its batch's kernels), so an evaluation's
     # key names its batch; one route at a time, the first way of driving, goes unnamed. Likewise its
     # repeats (traffic seeds per route), and always the scoring rules' version.
-    driving = {k: limits[k] for k in ("batch", "repeats") if limits.get(k, 1) != 1}
+    drives = profile_from(base)
+    driving = {k: v for k, v in (("batch", drives.eval_batch), ("repeats", drives.eval_repeats)) if v != 1}
     driving["scoring"] = SCORING_VERSION
     collect: dict[str, Unit] = {}
     train: list[Unit] = []
