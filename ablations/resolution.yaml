@@ -27,3 +27,5 @@ render:
     reference: table5
     metrics: [red_light_per_km, vehicle_collision_per_km, pedestrian_collision_per_km]
     baseline: res_600x960
+  - {kind: bars, name: resolution, reference: table4, x: variant, metrics: [driving_score, infraction_penalty],
+     baseline: res_600x960}

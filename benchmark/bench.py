@@ -7,6 +7,9 @@ python -m benchmark.bench render [--frames 30]
     ms per camera frame at 75x120, 150x240, 300x480 and 600x960 (one core), and of the BEV and lidar.
 python -m benchmark.bench collect --profile small [--episodes 8] [--frames 100]
     expert data collection, frames/s with 1 and with 2 worker processes.
+python -m benchmark.bench collect --checkpoint RUN_DIR [--episodes 8] [--frames 100] [--batch N]
+    a run's on-policy collection (its student drives, the expert labels), frames/s with 2 workers
+    driving one episode at a time each and N at once (default: the run's on_policy.batch).
 python -m benchmark.bench train --profile small [--steps 20] [--precision fp32,bf16] [--kernels native|portable]
     training iterations/s and samples/s (frames) of MILE on the profile's batch shapes, in each
     precision (alternated in one run), and the precision train.precision=auto picks here.
@@ -155,24 +158,44 @@ def bench_render(frames: int) -> None:
         print(f"  {name}: {(time.perf_counter() - start) / frames * 1000:7.2f} ms/frame")
 
 
-def bench_collect(profile_name: str, episodes: int, frames: int) -> None:
+def bench_collect(profile_name: str, episodes: int, frames: int, checkpoint: str | None = None,
+                  batch: int | None = None) -> None:
+    """Expert collection with 1 and 2 workers; with a run folder as `checkpoint`, the on-policy
+    collection of its rounds instead (the student drives, the expert labels), 2 workers, one
+    episode at a time per worker and `batch` (default: the run's on_policy.batch) at once."""
     import tempfile
     from dataclasses import replace
 
     from benchmark.data.collection import collect
 
-    cfg = replace(get_profile(profile_name).data, episodes=episodes, frames=frames)
-    print(f"collect benchmark, profile {profile_name} sensors, {episodes} episodes x {frames} frames")
+    if checkpoint is None:
+        cfg = replace(get_profile(profile_name).data, episodes=episodes, frames=frames)
+        print(f"collect benchmark, profile {profile_name} sensors, {episodes} episodes x {frames} frames")
+        ways = {f"{workers} worker(s)": {"workers": workers} for workers in (1, 2)}
+    else:
+        from benchmark.evaluate.agents import load_checkpoint
+        from benchmark.evaluate.on_policy import student_driver
+        from benchmark.models.registry import model_config
+        from benchmark.train.loop import on_policy_data
+
+        _, profile, run_cfg = load_checkpoint(checkpoint)
+        on_policy = model_config(run_cfg.model)[1].on_policy
+        batch = batch or max(on_policy.batch, 2)
+        cfg = replace(on_policy_data(profile.data, on_policy, 1), episodes=episodes, frames=frames)
+        print(f"on-policy collect benchmark, {checkpoint}, {episodes} episodes x {frames} frames, 2 workers")
+        ways = {f"{slots:>2} episode(s) at once per worker": {"workers": 2, "make_driver": student_driver(Path(checkpoint)),
+                                                            "slots": slots} for slots in (1, batch)}
     rates = {}
-    for workers in (1, 2):
+    for name, way in ways.items():
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()
-            root = collect(cfg, out, workers=workers, quiet=True)
+            root = collect(cfg, out, quiet=True, **way)
             elapsed = time.perf_counter() - start
             total = json.loads((root / "manifest.json").read_text())["frames"]
-        rates[workers] = total / elapsed
-        print(f"  {workers} worker(s): {rates[workers]:7.1f} frames/s ({total} frames in {elapsed:.1f} s)")
-    print(f"  speed-up with 2 workers: {rates[2] / rates[1]:.2f}x")
+        rates[name] = total / elapsed
+        print(f"  {name}: {rates[name]:7.1f} frames/s ({total} frames in {elapsed:.1f} s)")
+    first, last = rates.values()
+    print(f"  speed-up: {last / first:.2f}x")
 
 
 def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_name: str | None) -> None:
@@ -429,7 +452,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--breakdown", action="store_true",
                     help="train: time and FLOPs of each part of an iteration, and the share of a matmul's rate")
     ap.add_argument("--model", default="mile", help="train --breakdown: the model (mile or a baseline)")
-    ap.add_argument("--batch", type=int, default=None, help="deploy: routes at once (default: the profile's eval.batch)")
+    ap.add_argument("--batch", type=int, default=None, help="deploy: routes at once (default: the profile's eval.batch); "
+                    "collect --checkpoint: episodes at once (default: the run's on_policy.batch)")
     ap.add_argument("--route-length", type=float, default=100.0, help="deploy, video: routes cut to this length (m)")
     ap.add_argument("--every", type=int, default=3, help="video: record every n-th tick (as drive --video-every)")
     args = ap.parse_args(argv)
@@ -438,7 +462,7 @@ def main(argv: list[str] | None = None) -> int:
         bench_render(args.frames or 30)
         return 0
     if args.what == "collect":
-        bench_collect(args.profile, args.episodes, args.frames or 100)
+        bench_collect(args.profile, args.episodes, args.frames or 100, args.checkpoint, args.batch)
         return 0
     if args.what == "deploy":
         bench_deploy(args.checkpoint, args.profile, args.steps or 100, args.sequence_length, args.batch,

@@ -14,7 +14,7 @@ import torch
 
 from benchmark import ENV_ID
 from benchmark.config import compose
-from benchmark.data.collection import PulseNoise, collect
+from benchmark.data.collection import PulseNoise, collect, collect_episodes
 from benchmark.evaluate.agents import load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
 from benchmark.evaluate.closed_loop import drive_route, drive_routes
@@ -22,6 +22,7 @@ from benchmark.evaluate.on_policy import student_driver
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.models.baselines import targets
 from benchmark.models.baselines.roach import Heads, mean_action
+from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import BASELINES, build_model, model_config
 from benchmark.profiles import get_profile, profile_from
 from benchmark.sensors.frames import to_pixels, world_to_ego
@@ -234,6 +235,25 @@ def test_an_on_policy_round_lets_the_student_drive_and_trains_it_on_what_the_exp
     executed, labels = np.load(shard / "executed.npy"), np.load(shard / "action.npy")
     assert np.abs(executed - labels).max() > 0.1, "the round recorded the expert's labels as what was executed"
     assert train(cfg, out, data_root, quiet=True, make_driver=student_driver) == result
+
+
+@pytest.mark.parametrize("name", ["lbc", "mile"])
+def test_an_episode_driven_beside_others_records_what_it_records_alone(name, data_root, tmp_path):
+    """model.on_policy.batch: the student drives a round's episodes side by side, one forward pass
+    per tick; each episode's shard is the one it gets in a batch of its own (idle slots padded)."""
+    run = tmp_path / "run"
+    train(compose(["profile=ci", f"model={name}", *STEPS]), run, data_root, quiet=True)
+    episodes = replace(on_policy_data(get_profile("ci").data, OnPolicyConfig(), 1), episodes=3, frames=12)
+    together = collect(episodes, tmp_path / "together", workers=1, quiet=True, make_driver=student_driver(run),
+                       slots=3)
+    alone = tmp_path / "alone" / episodes.digest()
+    alone.mkdir(parents=True)
+    collect_episodes(episodes, [2], alone, student_driver(run), slots=3)
+    for key in ("image", "speed", "action", "executed"):
+        first, second = (np.load(root / "shard-00002" / f"{key}.npy") for root in (together, alone))
+        np.testing.assert_array_equal(first, second, err_msg=key)
+    images = [np.load(together / f"shard-{i:05d}" / "image.npy") for i in (0, 2)]
+    assert not np.array_equal(images[0][:2], images[1][:2]), "the slots drove the same episode"
 
 
 def test_a_finished_run_given_a_round_goes_on_as_the_run_planned_with_it(data_root, tmp_path, monkeypatch):

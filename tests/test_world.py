@@ -94,6 +94,21 @@ def test_a_shorter_stop_headway_brakes_later(monkeypatch):
     assert speed_at(late, 25.0) >= speed_at(default, 25.0)
 
 
+def test_a_firmer_stop_braking_brakes_later(monkeypatch):
+    """DriverParams.stop_braking alone: IDM's comfortable braking b shrinks the desired gap to the
+    line, so the expert holds its speed longer and still stops before it."""
+    def speed_at(trace, metres):
+        to_line, speed = np.array(sorted(trace)).T
+        return float(np.interp(metres, to_line, speed))
+
+    firm = replace(EXPERT_PARAMS, stop_braking=2.5 * EXPERT_PARAMS.comfort_braking)
+    (_, default), (result, late) = (approach_red(monkeypatch, params) for params in (None, firm))
+    for metres in (10.0, 15.0, 20.0):
+        assert speed_at(late, metres) > speed_at(default, metres) + 0.1
+    assert result["infractions"]["red_light"] == 0
+    assert any(speed < 0.1 and 0 < to_line < 6 for to_line, speed in late), "the firmer expert never waited"
+
+
 def test_lane_keeper_runs_the_red_light(monkeypatch):
     env = make_env(monkeypatch, cross_town())
     hold_red(env)

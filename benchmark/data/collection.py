@@ -26,7 +26,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from tqdm import tqdm
@@ -38,9 +38,10 @@ from benchmark.sim.world import WorldConfig
 
 TRAIN_TOWNS = ("Town01", "Town03", "Town04", "Town06")
 MIN_NORM_REWARD = 0.6
-# A picklable factory of the agent that drives an episode (called once per episode, in the
-# worker): agent(obs, env) -> action, as in closed-loop evaluation.
-DriverFactory = Callable[[], Callable[[dict, object], np.ndarray]]
+# A picklable factory, called in the worker, of the agent that drives `slots` episodes at once:
+# agent.act(observations, envs) -> one action per slot (None: idle), agent.reset(slot), as in
+# closed-loop evaluation (benchmark/evaluate/agents.py).
+DriverFactory = Callable[[int], Any]
 
 
 @dataclass(frozen=True)
@@ -105,50 +106,93 @@ class PulseNoise:
         return value
 
 
-def collect_episode(cfg: DataConfig, index: int, root: Path, make_driver: DriverFactory | None = None) -> dict:
-    """Drive one episode with the expert (or `make_driver`'s agent, the expert labelling) and write
-    its shard; returns its manifest entry."""
-    town, weather, seed = episode_settings(cfg, index)
-    env = make_urban_env(town=town, weather=weather, route="random", seed=seed, world=cfg.world,
-                         sensors=cfg.sensors, route_length=cfg.route_length)
-    obs, _ = env.reset(seed=seed)
-    expert = Expert(replace(EXPERT_PARAMS, stop_headway=cfg.expert_stop_headway, stop_braking=cfg.expert_stop_braking))
-    driver = make_driver() if make_driver else None
-    steering = PulseNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(seed))
-    throttle = PulseNoise(cfg.throttle_noise, cfg.throttle_noise_peak, np.random.default_rng((seed, 1)))
-    frames: dict[str, list[np.ndarray]] = {k: [] for k in obs}
-    frames["action"], frames["executed"] = [], []  # the expert's label; what the car was commanded
-    collided, steps = False, 0
-    info: dict = {}
-    for steps in range(1, cfg.frames + 1):
-        action = expert(env.unwrapped.world)
-        for k, v in obs.items():
-            frames[k].append(v)
-        frames["action"].append(action)
-        if driver is None:
-            executed = np.clip(action + np.array([throttle(), steering()], dtype=np.float32), -1, 1)
+class _Episode:
+    """One episode being driven: its env, the expert that labels it, its noises and its frames."""
+
+    def __init__(self, cfg: DataConfig, index: int) -> None:
+        self.index = index
+        self.town, self.weather, self.seed = episode_settings(cfg, index)
+        self.env = make_urban_env(town=self.town, weather=self.weather, route="random", seed=self.seed,
+                                  world=cfg.world, sensors=cfg.sensors, route_length=cfg.route_length)
+        self.obs, _ = self.env.reset(seed=self.seed)
+        self.expert = Expert(replace(EXPERT_PARAMS, stop_headway=cfg.expert_stop_headway,
+                                     stop_braking=cfg.expert_stop_braking))
+        self.steering = PulseNoise(cfg.noise, cfg.noise_peak, np.random.default_rng(self.seed))
+        self.throttle = PulseNoise(cfg.throttle_noise, cfg.throttle_noise_peak, np.random.default_rng((self.seed, 1)))
+        self.frames: dict[str, list[np.ndarray]] = {k: [] for k in self.obs}
+        self.frames["action"], self.frames["executed"] = [], []  # the expert's label; what the car was commanded
+        self.collided, self.steps, self.done = False, 0, False
+
+    def label(self) -> np.ndarray:
+        """Record this step's observation and the expert's label of it; returns the label."""
+        action = self.expert(self.env.unwrapped.world)
+        for k, v in self.obs.items():
+            self.frames[k].append(v)
+        self.frames["action"].append(action)
+        return action
+
+    def step(self, executed: np.ndarray, frames: int) -> None:
+        self.frames["executed"].append(executed)
+        self.obs, _, term, trunc, info = self.env.step(executed)
+        self.steps += 1
+        self.collided |= any(e["type"].startswith("collision") for e in info["events"])
+        self.done = term or trunc or self.steps >= frames
+
+    def noisy(self, action: np.ndarray) -> np.ndarray:
+        return np.clip(action + np.array([self.throttle(), self.steering()], dtype=np.float32), -1, 1)
+
+
+def collect_episodes(cfg: DataConfig, indices: list[int], root: Path, make_driver: DriverFactory | None = None,
+                     slots: int = 1) -> list[dict]:
+    """Drive episodes with the expert (or `make_driver`'s agent, the expert labelling) and write
+    their shards; returns their manifest entries. An agent drives `slots` episodes at once, one
+    forward pass per tick for all; it always runs at batch `slots`, so an episode's data does not
+    depend on the episodes beside it (benchmark/evaluate/closed_loop.py)."""
+    agent, group = (None, 1) if make_driver is None else (make_driver(slots), slots)
+    return [entry for at in range(0, len(indices), group) for entry in _drive(cfg, indices[at:at + group], root, agent)]
+
+
+def _drive(cfg: DataConfig, indices: list[int], root: Path, agent) -> list[dict]:
+    """Episodes `indices` side by side, in the agent's first slots, to their ends; each one's shard
+    is written as it ends."""
+    episodes = [_Episode(cfg, index) for index in indices]
+    if agent is not None:
+        for k in range(len(episodes)):
+            agent.reset(k)
+    entries: dict[int, dict] = {}
+    while not all(e.done for e in episodes):
+        labels = [None if e.done else e.label() for e in episodes]
+        if agent is None:
+            executed = [None if e.done else e.noisy(a) for e, a in zip(episodes, labels)]
         else:
-            executed = np.asarray(driver(obs, env.unwrapped), dtype=np.float32)
-        frames["executed"].append(executed)
-        obs, _, term, trunc, info = env.step(executed)
-        collided |= any(e["type"].startswith("collision") for e in info["events"])
-        if term or trunc:
-            break
-    result = env.unwrapped.result()
-    entry = {"index": index, "town": town, "weather": weather, "seed": seed, "frames": steps,
-             "norm_reward": result["norm_reward"], "collision": collided}
-    rejected = rejection(entry, on_policy=driver is not None)
+            observations = [None if e.done else e.obs for e in episodes]
+            envs = [None if e.done else e.env.unwrapped for e in episodes]
+            pad = agent.slots - len(episodes)
+            executed = agent.act(observations + [None] * pad, envs + [None] * pad)
+        for e, action in zip(episodes, executed):
+            if not e.done:
+                e.step(np.asarray(action, dtype=np.float32), cfg.frames)
+                if e.done:
+                    entries[e.index] = _write_episode(e, root, on_policy=agent is not None)
+    return [entries[index] for index in indices]
+
+
+def _write_episode(e: _Episode, root: Path, on_policy: bool) -> dict:
+    result = e.env.unwrapped.result()
+    entry = {"index": e.index, "town": e.town, "weather": e.weather, "seed": e.seed, "frames": e.steps,
+             "norm_reward": result["norm_reward"], "collision": e.collided}
+    rejected = rejection(entry, on_policy)
     if rejected:
         entry["rejected"] = rejected
-        _write_json(root / f"rejected-{index:05d}.json", entry)
+        _write_json(root / f"rejected-{e.index:05d}.json", entry)
         return entry
-    tmp = root / f".tmp-{index:05d}-{os.getpid()}"
+    tmp = root / f".tmp-{e.index:05d}-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
-    for k, v in frames.items():
+    for k, v in e.frames.items():
         np.save(tmp / f"{k}.npy", np.stack(v))
     _write_json(tmp / "episode.json", entry)
-    os.replace(tmp, root / f"shard-{index:05d}")  # atomic: a shard exists whole or not at all
+    os.replace(tmp, root / f"shard-{e.index:05d}")  # atomic: a shard exists whole or not at all
     return entry
 
 
@@ -192,24 +236,25 @@ def _finished_entry(path: Path) -> dict:
         raise ShardError(f"{path} is corrupt or truncated: {err}; delete {damaged} and rerun the collection") from err
 
 
-def _work(args: tuple[DataConfig, int, str, DriverFactory | None]) -> dict:
-    cfg, index, root, make_driver = args
-    return collect_episode(cfg, index, Path(root), make_driver)
+def _work(args: tuple[DataConfig, list[int], str, DriverFactory | None, int]) -> list[dict]:
+    cfg, indices, root, make_driver, slots = args
+    return collect_episodes(cfg, indices, Path(root), make_driver, slots)
 
 
 def collect(cfg: DataConfig, out: Path, workers: int | None = None, quiet: bool = False,
-            make_driver: DriverFactory | None = None) -> Path:
+            make_driver: DriverFactory | None = None, slots: int = 1) -> Path:
     """Collect every missing episode of `cfg` under out/<digest>; returns that folder. The folder
-    names the data config only: on-policy data (`make_driver`) belongs in a folder of its own."""
+    names the data config only: on-policy data (`make_driver`) belongs in a folder of its own. An
+    agent drives `slots` episodes at once in each worker."""
     root = Path(out) / cfg.digest()
     root.mkdir(parents=True, exist_ok=True)
     with open(root / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # a second collector of the same data waits, then finds it done
-        return _collect_locked(cfg, root, workers, quiet, make_driver)
+        return _collect_locked(cfg, root, workers, quiet, make_driver, slots)
 
 
 def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: bool,
-                    make_driver: DriverFactory | None) -> Path:
+                    make_driver: DriverFactory | None, slots: int) -> Path:
     for stale in root.glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)  # left by a killed run
     _write_json(root / "config.json", {"digest": cfg.digest(), "config": asdict(cfg)})
@@ -224,12 +269,15 @@ def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: boo
     start = time.perf_counter()
     frames = 0
     bar = tqdm(total=len(todo), desc="collect", unit="episode", disable=quiet)
-    jobs = [(cfg, i, str(root), make_driver) for i in todo]
+    # The expert's episodes one by one; an agent's in groups of at most `slots`, the groups spread
+    # over the workers (the agent runs at batch `slots` whatever a group's size).
+    group = 1 if make_driver is None else min(slots, -(-len(todo) // workers))
+    jobs = [(cfg, todo[at:at + group], str(root), make_driver, slots) for at in range(0, len(todo), group)]
 
-    def done(entry: dict) -> None:
+    def done(entries: list[dict]) -> None:
         nonlocal frames
-        frames += entry["frames"]
-        bar.update(1)
+        frames += sum(entry["frames"] for entry in entries)
+        bar.update(len(entries))
         bar.set_postfix(frames_per_s=f"{frames / (time.perf_counter() - start):.1f}")
 
     if workers == 1:

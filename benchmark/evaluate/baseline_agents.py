@@ -89,7 +89,7 @@ class BaselineAgent:
         self.seconds[slot] = []
 
     def __call__(self, obs: dict, env) -> np.ndarray:
-        """One route (slot 0): the agent(obs, env) -> action form the data collection drives with."""
+        """One route, in slot 0: the agent(obs, env) -> action form."""
         return self.act([obs], [env])[0]
 
     @torch.no_grad()

@@ -14,15 +14,15 @@ from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
 
 
-def student_agent(run: str) -> BaselineAgent | MileAgent:
-    """The run's current checkpoint as a closed-loop agent, on one thread (collection runs one
-    episode per core); MILE in its evaluation's default mode, recurrent."""
+def student_agent(run: str, slots: int) -> BaselineAgent | MileAgent:
+    """The run's current checkpoint as a closed-loop agent driving `slots` episodes at once, on one
+    thread (collection runs one worker per core); MILE in its evaluation's default mode, recurrent."""
     torch.set_num_threads(1)
     model, profile, cfg = load_checkpoint(run)
     if cfg.model.name == "mile":
         return MileAgent(model, profile.sensors, "recurrent", int(cfg.train.sequence_length),
-                         policy_hz=profile.world.policy_hz)
-    return BaselineAgent(model, profile.sensors, profile.world.policy_hz)
+                         policy_hz=profile.world.policy_hz, slots=slots)
+    return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
 
 
 def student_driver(run: Path) -> partial:

@@ -333,7 +333,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         on_policy_frames = []
         for r in range(1, phase - first_round + 2):
             round_root = collect(on_policy_data(profile.data, on_policy, r), out / f"on-policy-{r}", quiet=quiet,
-                                 make_driver=make_driver(out))
+                                 make_driver=make_driver(out), slots=on_policy.batch)
             manifest = json.loads((round_root / "manifest.json").read_text())
             shards += [str((round_root / name).resolve()) for name in manifest["shards"]]
             on_policy_frames.append(manifest["frames"])

@@ -7,5 +7,5 @@ encoder: {widths: [16, 32, 64, 128], feature_channels: 32, embedding: 256, bev_w
 rssm: {hidden: 256, state: 128, action_embedding: 32}
 decoder: {channels: [64, 64, 32, 16]}
 squeeze: 256
-on_policy: {rounds: 4, episodes: 32, steps: 1000, standstill_hold: true}
+on_policy: {rounds: 4, episodes: 32, steps: 1000, standstill_hold: true, batch: 8}
 losses: {start_weight: 5.0}
