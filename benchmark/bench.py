@@ -183,8 +183,9 @@ def bench_collect(profile_name: str, episodes: int, frames: int, checkpoint: str
         batch = batch or max(on_policy.batch, 2)
         cfg = replace(on_policy_data(profile.data, on_policy, 1), episodes=episodes, frames=frames)
         print(f"on-policy collect benchmark, {checkpoint}, {episodes} episodes x {frames} frames, 2 workers")
-        ways = {f"{slots:>2} episode(s) at once per worker": {"workers": 2, "make_driver": student_driver(Path(checkpoint)),
-                                                            "slots": slots} for slots in (1, batch)}
+        driver = student_driver(Path(checkpoint))
+        ways = {f"{slots:>2} episode(s) at once per worker": {"workers": 2, "make_driver": driver, "slots": slots}
+                for slots in (1, batch)}
     rates = {}
     for name, way in ways.items():
         with tempfile.TemporaryDirectory() as out:

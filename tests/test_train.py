@@ -19,8 +19,8 @@ from benchmark.data.dataset import SequenceDataset
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route, drive_routes
 from benchmark.profiles import profile_from
-from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config,
-                                  resolve_precision, sampling_pool, train)
+from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config, collate,
+                                  resolve_precision, sampling_pool, train, training_device)
 
 STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=2", "data.episodes=4", "data.frames=30"]
 
@@ -89,6 +89,20 @@ def test_auto_precision_is_bf16_only_where_the_cpu_has_amx():
     assert [resolve_precision(p, cpu) for p in ("bf16", "fp32")] == ["bf16", "fp32"]
     with pytest.raises(ConfigError, match="train.precision must be one of auto, bf16, fp16, fp32, got 'fp8'"):
         check_config(compose(["profile=ci", "train.precision=fp8"]))
+
+
+def test_the_paper_profile_trains_on_a_gpu_where_there_is_one(monkeypatch):
+    """Without a GPU here: the device and autocast choices a CUDA machine gets (bf16 where the GPU
+    has it, else fp16 with a gradient scaler), and CPU batches that stay unpinned."""
+    assert training_device() == torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
+    assert training_device().type == "cuda"
+    gpu = torch.device("cuda")
+    for supported, precision in ((True, "bf16"), (False, "fp16")):
+        monkeypatch.setattr(torch.cuda, "is_bf16_supported", lambda s=supported: s)
+        assert resolve_precision("auto", gpu) == precision
+    batch = collate([{"x": torch.ones(2)}, {"x": torch.zeros(2)}], torch.device("cpu"))
+    assert batch["x"].shape == (2, 2) and not batch["x"].is_pinned()
 
 
 def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrupted, monkeypatch):

@@ -138,8 +138,17 @@ def sampling_pool(data: SequenceDataset, event_repeat: int, hz: float) -> list[i
     return [i for i in range(len(data)) for _ in range(event_repeat if events[i] else 1)]
 
 
+def training_device() -> torch.device:
+    """A GPU where torch sees one (the paper profile), else the CPU."""
+    return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+
+
 def collate(items: list[dict[str, torch.Tensor]], device: torch.device) -> dict[str, torch.Tensor]:
-    return {k: torch.stack([it[k] for it in items]).to(device) for k in items[0]}
+    """One batch on `device`; to a GPU through pinned memory, so that the copy runs beside the
+    previous step's kernels."""
+    if device.type != "cuda":
+        return {k: torch.stack([it[k] for it in items]) for k in items[0]}
+    return {k: torch.stack([it[k] for it in items]).pin_memory().to(device, non_blocking=True) for k in items[0]}
 
 
 def resolve_precision(precision: str, device: torch.device) -> str:
@@ -308,7 +317,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     profile = profile_from(cfg)
     kernels.use(profile.kernels)  # before the first tensor operation
     torch.set_num_threads(tcfg.threads)
-    device = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    device = training_device()
     T = sequence_length(cfg)
     seed_everything(int(cfg.seed))
     model = kernels.training_layout(profile.kernels, build_model(cfg.model, profile.sensors).to(device))
