@@ -291,3 +291,25 @@ def test_relative_to_must_name_a_variant_and_a_plot():
         make_spec([{"kind": "bars", "name": "f", "metrics": ["reward"], "relative_to": "nobody"}])
     with pytest.raises(SpecError, match="relative_to: only a plot"):
         make_spec([{"kind": "table", "name": "t", "relative_to": "expert"}])
+
+
+def test_the_summary_puts_the_papers_scores_beside_ours_for_each_rendered_table():
+    """benchmark.report.summary on the committed ci tables: every table with per-route statistics,
+    in the paper's order, each row's figures as its CSVs hold them."""
+    from benchmark.report.summary import summary
+
+    tables = Path(__file__).parent.parent / "paper_tables"
+    text = summary(tables, "ci")
+    titles = [line.split(" (")[0] for line in text.splitlines() if line.startswith(("Table", "Figure"))]
+    assert titles[:2] == ["Table 1", "Table 2"] and titles == sorted(titles, key=lambda t: int(t.split()[1]))
+    scores = pd.read_csv(tables / "components/ci/table2_paper_vs_ours.csv").query("metric == 'driving_score'")
+    stats = pd.read_csv(tables / "components/ci/table2_stats.csv").set_index("variant")
+    block = text.split("Table 2 (")[1].split("\n\n")[1].splitlines()[2:]
+    assert len(block) == len(scores)
+    for line, row in zip(block, scores.itertuples()):
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        assert cells[0] == row.label and cells[1] == f"{row.paper_mean:.1f} ± {row.paper_std:.1f}"
+        assert cells[2].startswith(f"{row.ours_mean:.1f} ± {row.ours_std:.1f}")
+        s = stats.loc[row.variant]
+        assert cells[3].startswith(f"{s['iqm']:.1f} [")
+        assert ("not told apart" in cells[4]) == (not math.isnan(s["diff"]) and not s["told_apart"])
