@@ -18,21 +18,22 @@ import pandas as pd
 
 from benchmark.report.bootstrap import n_text
 
-TITLE = re.compile(r"<!-- (Table \d+|Figure \d+): spec (\w+)")
+TITLE = re.compile(r"<!-- (.+?): spec (\w+) v\d+, render (\w+);")
 
 
-def _number(title: str) -> tuple[int, int]:
-    kind, n = title.split()
-    return (0 if kind == "Table" else 1, int(n))
+def _order(render: str) -> tuple[int, int, str]:
+    """Tables before figures, each by its number (table4 -> (0, 4))."""
+    number = re.search(r"\d+$", render)
+    return (0 if render.startswith("table") else 1, int(number.group()) if number else 0, render)
 
 
 def _interval(value: float, low: float, high: float, sign: str = "") -> str:
     return f"{value:{sign}.1f} [{low:{sign}.1f}, {high:{sign}.1f}]"
 
 
-def table(paper_vs_ours: Path) -> tuple[str, str] | None:
-    """(title, Markdown) of one rendered table's driving scores; None where it has no stats file
-    (a figure) or no driving score."""
+def table(paper_vs_ours: Path) -> tuple[str, str, str] | None:
+    """(render name, title, Markdown) of one rendered table's driving scores; None where it has no
+    stats file (a figure) or no driving score."""
     stats_path = paper_vs_ours.with_name(paper_vs_ours.name.replace("_paper_vs_ours.csv", "_stats.csv"))
     header = paper_vs_ours.with_suffix(".md").read_text().splitlines()[0]
     match = TITLE.match(header)
@@ -60,14 +61,14 @@ def table(paper_vs_ours: Path) -> tuple[str, str] | None:
                      f"({row.ours_n}) | {iqm} | {diff} |")
     md = paper_vs_ours.with_name(paper_vs_ours.name.replace("_paper_vs_ours.csv", ".md"))
     title = f"{match.group(1)} (`{match.group(2)}`): [{md.as_posix()}]({md.as_posix()}), n = {n}"
-    return title, "\n".join(lines)
+    return match.group(3), title, "\n".join(lines)
 
 
 def summary(tables: Path, profile: str) -> str:
     """Every table of `profile` under `tables`, in the paper's order."""
     found = [t for path in sorted(Path(tables).glob(f"*/{profile}/*_paper_vs_ours.csv")) if (t := table(path))]
-    found.sort(key=lambda t: _number(t[0].split(" (")[0]))
-    return "\n\n".join(f"{title}\n\n{body}" for title, body in found)
+    found.sort(key=lambda t: _order(t[0]))
+    return "\n\n".join(f"{title}\n\n{body}" for _, title, body in found)
 
 
 def main(argv: list[str] | None = None) -> int:
