@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from omegaconf import OmegaConf
 
 from benchmark.data.collection import collect
 from benchmark.data.dataset import PREVIOUS_ACTION, SequenceDataset, ShardError, load_shard
-from benchmark.profiles import get_profile
+from benchmark.profiles import get_profile, profile_from
 
 TINY = replace(get_profile("ci").data, episodes=4, frames=25)
 RUN = ("import sys; from dataclasses import replace; from benchmark.data.collection import collect; "
@@ -93,9 +94,13 @@ def test_truncated_shard_is_named(tmp_path):
 def test_perturbations_are_executed_and_not_labelled_and_the_committed_records_name_this_data(tmp_path):
     """Acceleration pulses change what is driven (the speeds) and what is executed, never the
     label beyond the expert's reaction; without pulses the executed command is the label plus the
-    steering pulses only. The committed ci records name the data set this code collects."""
-    committed = {p.name for p in Path(__file__).parent.parent.glob("results/*/ci/collect-*.json")}
-    assert committed == {f"collect-{get_profile('ci').data.digest()}.json"}
+    steering pulses only. The committed ci records name the data sets this code collects: the ci
+    profile's, and each other one (a resolution's camera) by the digest its own config gives now."""
+    committed = {p.name: json.loads(p.read_text())
+                 for p in Path(__file__).parent.parent.glob("results/*/ci/collect-*.json")}
+    assert f"collect-{get_profile('ci').data.digest()}.json" in committed
+    for name, record in committed.items():
+        assert name == f"collect-{profile_from(OmegaConf.create(record['payload']['config'])).data.digest()}.json"
     assert replace(TINY, expert_stop_headway=0.6).digest() != TINY.digest()
     noisy = replace(TINY, episodes=1, throttle_noise=1.0)
     assert noisy.digest() != TINY.digest()
