@@ -43,7 +43,8 @@ def table(paper_vs_ours: Path) -> tuple[str, str, str] | None:
     scores = scores[scores["metric"] == "driving_score"]
     if scores.empty:
         return None
-    stats = pd.read_csv(stats_path).set_index("variant")
+    key = scores.columns[0]  # the rows' key: variant, or mode (Table 3)
+    stats = pd.read_csv(stats_path).set_index(key)
     largest = stats.iloc[int(stats["n"].to_numpy().argmax())]
     n = f"{n_text({k: int(largest[k]) for k in ('seeds', 'routes', 'weathers', 'repeats')})} = {int(largest['n'])} per row"
     unpaired = stats[stats["diff"].isna()]["label"]
@@ -51,7 +52,8 @@ def table(paper_vs_ours: Path) -> tuple[str, str, str] | None:
     lines = [f"| | Paper DS | Ours DS (mean ± std over seeds) | Ours, IQM [95 % CI] | Ours − {baseline}, paired [95 % CI] |",
              "|---|---:|---:|---:|---:|"]
     for row in scores.itertuples():
-        s = stats.loc[row.variant] if row.variant in stats.index and stats.index.is_unique else None
+        name = getattr(row, key)
+        s = stats.loc[name] if name in stats.index and stats.index.is_unique else None
         iqm = _interval(s["iqm"], s["iqm_low"], s["iqm_high"]) if s is not None else ""
         if s is None or math.isnan(s["diff"]):
             diff = "—"
