@@ -93,7 +93,7 @@ def test_auto_precision_is_bf16_only_where_the_cpu_has_amx():
 
 def test_the_paper_profile_trains_on_a_gpu_where_there_is_one(monkeypatch):
     """Without a GPU here: the device and autocast choices a CUDA machine gets (bf16 where the GPU
-    has it, else fp16 with a gradient scaler), and CPU batches that stay unpinned."""
+    has it, else fp16), and CPU batches that stay unpinned."""
     assert training_device() == torch.device("cuda" if torch.cuda.is_available() else "cpu")
     monkeypatch.setattr(torch.cuda, "is_available", lambda: True)
     assert training_device().type == "cuda"

@@ -46,11 +46,12 @@ def table(paper_vs_ours: Path) -> tuple[str, str, str] | None:
     key = scores.columns[0]  # the rows' key: variant, or mode (Table 3)
     stats = pd.read_csv(stats_path).set_index(key)
     largest = stats.iloc[int(stats["n"].to_numpy().argmax())]
-    n = f"{n_text({k: int(largest[k]) for k in ('seeds', 'routes', 'weathers', 'repeats')})} = {int(largest['n'])} per row"
+    counts = {k: int(largest[k]) for k in ("seeds", "routes", "weathers", "repeats")}
+    n = f"{n_text(counts)} = {int(largest['n'])} per row"
     unpaired = stats[stats["diff"].isna()]["label"]
     baseline = unpaired.iloc[0] if len(unpaired) else "baseline"
-    lines = [f"| | Paper DS | Ours DS (mean ± std over seeds) | Ours, IQM [95 % CI] | Ours − {baseline}, paired [95 % CI] |",
-             "|---|---:|---:|---:|---:|"]
+    lines = [f"| | Paper DS | Ours DS (mean ± std over seeds) | Ours, IQM [95 % CI] "
+             f"| Ours − {baseline}, paired [95 % CI] |", "|---|---:|---:|---:|---:|"]
     for row in scores.itertuples():
         name = getattr(row, key)
         s = stats.loc[name] if name in stats.index and stats.index.is_unique else None
@@ -58,9 +59,10 @@ def table(paper_vs_ours: Path) -> tuple[str, str, str] | None:
         if s is None or math.isnan(s["diff"]):
             diff = "—"
         else:
-            diff = _interval(s["diff"], s["diff_low"], s["diff_high"], "+") + ("" if s["told_apart"] else " (not told apart)")
-        lines.append(f"| {row.label} | {row.paper_mean:.1f} ± {row.paper_std:.1f} | {row.ours_mean:.1f} ± {row.ours_std:.1f} "
-                     f"({row.ours_n}) | {iqm} | {diff} |")
+            diff = _interval(s["diff"], s["diff_low"], s["diff_high"], "+")
+            diff += "" if s["told_apart"] else " (not told apart)"
+        lines.append(f"| {row.label} | {row.paper_mean:.1f} ± {row.paper_std:.1f} "
+                     f"| {row.ours_mean:.1f} ± {row.ours_std:.1f} ({row.ours_n}) | {iqm} | {diff} |")
     md = paper_vs_ours.with_name(paper_vs_ours.name.replace("_paper_vs_ours.csv", ".md"))
     title = f"{match.group(1)} (`{match.group(2)}`): [{md.as_posix()}]({md.as_posix()}), n = {n}"
     return match.group(3), title, "\n".join(lines)

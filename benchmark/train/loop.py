@@ -146,9 +146,10 @@ def training_device() -> torch.device:
 def collate(items: list[dict[str, torch.Tensor]], device: torch.device) -> dict[str, torch.Tensor]:
     """One batch on `device`; to a GPU through pinned memory, so that the copy runs beside the
     previous step's kernels."""
+    batch = {k: torch.stack([it[k] for it in items]) for k in items[0]}
     if device.type != "cuda":
-        return {k: torch.stack([it[k] for it in items]) for k in items[0]}
-    return {k: torch.stack([it[k] for it in items]).pin_memory().to(device, non_blocking=True) for k in items[0]}
+        return batch
+    return {k: v.pin_memory().to(device, non_blocking=True) for k, v in batch.items()}
 
 
 def resolve_precision(precision: str, device: torch.device) -> str:
