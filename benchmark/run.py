@@ -1,16 +1,19 @@
 """Run an experiment spec: collect -> train -> evaluate -> aggregate -> render.
 
 python -m benchmark.run ablations/latent_dim.yaml [--profile ci|small|paper]
-    [--launcher local|debug|slurm] [--seeds 0,1,2] [--results DIR] [--tables DIR] [--cache DIR]
-    [--dry-run] [--force] [--rerun-failed] [--max-parallel N] [--partial] [--verify]
+    [--launcher local|debug|slurm] [--seeds 0,1,2] [--variants mile,no_kl] [--results DIR] [--tables DIR]
+    [--cache DIR] [--dry-run] [--force] [--rerun-failed] [--max-parallel N] [--partial] [--verify]
 
 Every unit is named by the hash of its resolved config (and an evaluation also by its
-checkpoint), so a rerun skips finished work, a killed run resumes, and changing one variant
-reruns only that variant; a training whose record is there but whose checkpoint is not (records
-come with the repository, checkpoints do not) reruns only when an evaluation still needs it.
-`--verify` reruns every unit from scratch in temporary folders and compares each metric with the
-records, within benchmark.regression's tolerances. Records: results/<spec>/<profile>/; tables and plots:
-paper_tables/<spec>/<profile>/; shards and checkpoints: the cache (MILE_BENCH_CACHE, .cache/).
+checkpoint), so a rerun skips finished work, a killed run resumes, changing one variant reruns
+only that variant, and a unit another spec's run made is copied from its record; a training whose
+record is there but whose checkpoint is not (records come with the repository, checkpoints do
+not) reruns only when an evaluation still needs it. `--verify` reruns every unit from scratch in
+temporary folders and compares each metric with the records, within benchmark.regression's
+tolerances. `--variants` runs some rows of a spec (one row at a time on a small machine) and
+renders nothing: the run without it renders from their records. Records:
+results/<spec>/<profile>/; tables and plots: paper_tables/<spec>/<profile>/; shards and
+checkpoints: the cache (MILE_BENCH_CACHE, .cache/).
 Exit codes: 0 done, 1 a unit failed or results are incomplete, 2 bad spec or arguments.
 """
 
@@ -38,6 +41,28 @@ def _seeds(text: str) -> tuple[int, ...]:
     return seeds
 
 
+def _names(text: str) -> tuple[str, ...]:
+    names = tuple(n.strip() for n in text.split(","))
+    if not all(names) or len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"--variants: expected distinct comma-separated names such as mile,no_kl, "
+                                         f"got {text!r}")
+    return names
+
+
+def some_variants(spec, names: tuple[str, ...], path: str):
+    """The spec with only the variants `names` (its hashes unchanged: a unit's key is its config's)."""
+    from dataclasses import replace
+
+    from benchmark.sim.town import unknown
+    from benchmark.specs.schema import SpecError
+
+    allowed = [v.name for v in spec.variants]
+    for name in names:
+        if name not in allowed:
+            raise SpecError(f"{path}: --variants: " + unknown("variant", name, allowed))
+    return replace(spec, variants=tuple(v for v in spec.variants if v.name in names))
+
+
 def parser() -> argparse.ArgumentParser:
     from benchmark.specs.launchers import LAUNCHERS
 
@@ -46,6 +71,8 @@ def parser() -> argparse.ArgumentParser:
     add_profile(ap)
     ap.add_argument("--launcher", default="local", help=f"one of {', '.join(LAUNCHERS)} (benchmark/conf/launcher; default local)")
     ap.add_argument("--seeds", type=_seeds, default=None, help="override the spec's seeds, e.g. 0,1,2")
+    ap.add_argument("--variants", type=_names, default=None,
+                    help="run only these variants (rows) of the spec, e.g. mile; renders nothing")
     ap.add_argument("--results", default="results", help="records folder (default results/)")
     ap.add_argument("--tables", default="paper_tables", help="rendered tables and plots (default paper_tables/)")
     ap.add_argument("--cache", default=None, help="shards and checkpoints (default $MILE_BENCH_CACHE or .cache/)")
@@ -78,6 +105,8 @@ def main(argv: list[str] | None = None) -> int:
             raise SpecError(f"--max-parallel: must be at least 1, got {args.max_parallel}")
         launcher = load_launcher(args.launcher)
         spec = load_spec(args.spec)
+        if args.variants:
+            spec = some_variants(spec, args.variants, args.spec)
         try:
             plan = expand(spec, args.profile, args.seeds)
         except SpecError as err:
@@ -105,7 +134,11 @@ def main(argv: list[str] | None = None) -> int:
     start = time.perf_counter()
     reports = run_plan(plan, ctx, launcher, args.max_parallel, args.rerun_failed)
     print(summary_text(reports, results))
-    code = render(plan, results, Path(args.tables) / spec.spec / args.profile, args.partial)
+    code = 0
+    if args.variants:
+        print(f"not rendering {spec.spec}: --variants ran {', '.join(args.variants)} only")
+    else:
+        code = render(plan, results, Path(args.tables) / spec.spec / args.profile, args.partial)
     print(f"{spec.spec} on {args.profile}: {time.perf_counter() - start:.0f} s")
     failed = any(r.failed or r.blocked for r in reports.values())
     return 1 if failed or code else 0

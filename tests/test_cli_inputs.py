@@ -31,6 +31,8 @@ CASES = [
     (run.main, lambda t: [str(t / "in"), "--profile", "ci", "--dry-run"], "a folder, not a spec file"),
     (run.main, lambda t: [_binary(t), "--profile", "ci", "--dry-run"], "not a YAML text file"),
     (run.main, lambda t: [str(SPECS_DIR / "components.yaml"), "--profile", "tiny", "--dry-run"], "unknown profile"),
+    (run.main, lambda t: [str(SPECS_DIR / "components.yaml"), "--profile", "ci", "--variants", "mlie", "--dry-run"],
+     "--variants: unknown variant 'mlie' (did you mean 'mile'?)"),
     (train_cli.main, lambda t: ["profile=ci", "train.steps=-5", f"out={t / 'out' / 'run'}"], "train.steps"),
     (train_cli.main, lambda t: ["profile=ci", "model.rssm.hiden=3", f"out={t / 'out' / 'run'}"], "rssm has:"),
     (collect.main, lambda t: ["--profile", "tiny", "--out", str(t / "out" / "data")], "unknown profile"),

@@ -85,7 +85,8 @@ def hook_losses(monkeypatch: pytest.MonkeyPatch, hooks: dict[int, Callable[[dict
 def assert_resumes_to_the_uninterrupted_run(out: Path, data_root: Path, uninterrupted: Path, first: int,
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     """A rerun starts at step `first` (not from scratch), ends with the uninterrupted run's loss,
-    and leaves a log with each step once, equal to the uninterrupted log."""
+    and leaves a log with each step once, equal to the uninterrupted log, whose seconds count on
+    from the checkpoint's (a resumed run's result counts the killed process's time too)."""
     calls = hook_losses(monkeypatch, {})
     result = train(compose(ARGS), out, data_root, quiet=True)
     assert len(calls) == STEPS - first and result["steps"] == STEPS
@@ -93,6 +94,8 @@ def assert_resumes_to_the_uninterrupted_run(out: Path, data_root: Path, uninterr
     log, good = log_of(out), log_of(uninterrupted)
     assert [e["step"] for e in log] == STEPS_LOGGED
     assert [e["total"] for e in log] == pytest.approx([e["total"] for e in good], abs=1e-5)
+    seconds = [e["seconds"] for e in log]
+    assert seconds == sorted(seconds) and result["train_seconds"] >= seconds[-1]
 
 
 # ---------------------------------------------------------------- 1: a NaN loss

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from benchmark.run import main
+from benchmark.run import main, some_variants
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.specs.plan import Unit, config_hash, expand
 from benchmark.specs.records import read_json, write_json
@@ -124,6 +124,35 @@ def test_dry_run_prints_the_plan(capsys):
     assert "train     12" in out and "evaluate     54" in out
 
 
+def test_some_variants_of_a_spec_keep_their_units_and_render_nothing(tmp_path, capsys):
+    """--variants runs some rows of a spec with the keys the whole spec gives them, and renders no
+    table of the rows it left out; another spec with the same units copies their records instead of
+    running them again."""
+    spec = load_spec(SPECS_DIR / "components.yaml")
+    whole = expand(spec, "ci")
+    part = expand(some_variants(spec, ("mile", "expert"), "components.yaml"), "ci")
+    assert {u.id for u in part.all()} == {u.id for u in whole.all() if u.stage == "collect"
+                                          or u.payload.get("variant") in ("mile", "expert")}
+    assert len(part.units["train"]) == 3
+    tables, results = tmp_path / "tables", tmp_path / "results"
+
+    def run(name: str) -> str:
+        assert main([str(SPECS_DIR / f"{name}.yaml"), "--profile", "ci", "--variants", "expert", "--seeds", "0",
+                     "--results", str(results), "--tables", str(tables), "--cache", str(tmp_path / "cache")]) == 0
+        return capsys.readouterr().out
+
+    out = run("components")
+    assert "0 trained variant(s)" in out and "not rendering components: --variants ran expert only" in out
+    made = {p.name: read_json(p) for p in (results / "components" / "ci").glob("evaluate-*.json")}
+    assert len(made) == len([u for u in expand(spec, "ci", (0,)).units["evaluate"]
+                             if u.payload.get("variant") == "expert"]) == 2
+    assert all(r["status"] == "done" for r in made.values()) and not tables.exists()
+    out = run("baselines")  # Table 1's expert row is Table 2's
+    assert "evaluate      2       2       0" in out and "evaluate      2       2     0" in out
+    copied = {p.name: read_json(p) for p in (results / "baselines" / "ci").glob("evaluate-*.json")}
+    assert copied == made
+
+
 def test_the_training_estimate_counts_on_policy_rounds(tmp_path):
     """Small's LBC and Roach train 1,000 student steps more in their round, MILE 4,000 in its four
     (sizes/small): with no records, each costs the profile's figure scaled by its steps."""
@@ -135,21 +164,24 @@ def test_the_training_estimate_counts_on_policy_rounds(tmp_path):
 
 
 def test_costs_come_from_the_records_made(tmp_path):
-    """A unit's own record prices it; a training of the same model config is priced per step, an
-    evaluation per route of the same agent; a collection that found its data cached is no figure."""
+    """A unit's own record prices it (a training by all the seconds it trained, a killed process's
+    too); a training of the same model config is priced per step, an evaluation per route of the
+    same agent; a collection that found its data cached is no figure."""
     plan = expand(load_spec(SPECS_DIR / "baselines.yaml"), "ci", (0, 1))
     train = {u.name: u for u in plan.units["train"]}
     seed0, seed1 = train["train mile seed 0"], train["train mile seed 1"]
     ev = next(u for u in plan.units["evaluate"] if u.payload.get("train") == seed0.key)
     collect = plan.units["collect"][0]
     folder = tmp_path / "other_spec" / "ci"
-    records = [(seed0, 300.0), (ev, 40.0), (collect, 0.01)]
-    for unit, seconds in records:
+    lbc = train["train lbc seed 0"]
+    records = [(seed0, 300.0, {}), (ev, 40.0, {}), (collect, 0.01, {}), (lbc, 20.0, {"train_seconds": 400.0})]
+    for unit, seconds, metrics in records:
         write_json(folder / f"{unit.id}.json", {"hash": unit.key, "stage": unit.stage, "status": "done",
-                                                "payload": unit.payload, "wall_seconds": seconds})
+                                                "payload": unit.payload, "wall_seconds": seconds, "metrics": metrics})
     costs = CostModel.from_records(tmp_path, "ci", {"collect": 7, "train": 100, "route": 3}, 150)
     costs.know(plan.units["train"])
     assert costs.seconds(seed0) == (300.0, "record")
+    assert costs.seconds(lbc) == (400.0, "record")  # resumed after a kill: its log's seconds, not its last process's
     assert costs.seconds(seed1) == (300.0, "similar")  # same model config, same steps
     routes = sum(len(s["routes"]) for s in ev.payload["settings"])
     other_ev = next(u for u in plan.units["evaluate"] if u.payload.get("train") == seed1.key)

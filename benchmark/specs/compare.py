@@ -2,10 +2,10 @@
 and unit id) the same status and the same metrics, exactly. For checking that a launcher (SLURM
 against local jobs) or an interrupted and resumed run gives what an uninterrupted one gives.
 
-    python -m benchmark.specs.compare DIR_A DIR_B [--ignore inference_hz] [--subset]
+    python -m benchmark.specs.compare DIR_A DIR_B [--ignore inference_hz,train_seconds] [--subset]
 
 A folder is a results/<spec>/<profile> folder or any folder above ones. Wall-clock figures
-(--ignore, default inference_hz) are left out: no rerun repeats them. With --subset, units that
+(--ignore, default inference_hz, wall_seconds, train_seconds) are left out: no rerun repeats them. With --subset, units that
 only B has are no difference (A reran part of B, e.g. one seed). Prints each difference; exit
 code 0 when there is none, 1 when there is one, 2 when a folder holds no records.
 """
@@ -19,18 +19,20 @@ from pathlib import Path
 from typing import Any
 
 from benchmark.specs.records import read_json
+from benchmark.specs.units import TIMING  # measured rates and times: they differ between any two runs
 
-TIMING = ("inference_hz",)  # measured wall-clock rates: they differ between any two runs
 
 
 def load_records(folder: Path) -> dict[str, dict]:
-    """'spec/profile/unit id' -> record, for every run record under `folder` (lock files and
-    other JSON, such as tables, are skipped)."""
+    """'spec/profile/unit id' (the folders the record lies in, results/<spec>/<profile>/: a record
+    copied from another spec keeps that spec's name inside) -> record, for every run record under
+    `folder` (lock files and other JSON, such as tables, are skipped)."""
     out = {}
     for path in sorted(Path(folder).rglob("*.json")):
         record = read_json(path)
         if isinstance(record, dict) and {"unit", "hash", "status"} <= record.keys():
-            out[f"{record.get('spec')}/{record.get('profile')}/{record['unit']}"] = record
+            path = path.resolve()
+            out[f"{path.parent.parent.name}/{path.parent.name}/{record['unit']}"] = record
     return out
 
 

@@ -3,7 +3,8 @@ first (a unit run again with --force), else the median over records of the same 
 profile (a training per step of the same model config, then of the same model; an evaluation per
 route of the same agent; a collection per frame), else the profile's cost figure
 (benchmark/conf/profile). The records are every spec's under the results folder, so a spec never
-run before is priced by what its models cost in the others."""
+run before is priced by what its models cost in the others (a record another spec copied counts
+once)."""
 
 from __future__ import annotations
 
@@ -56,13 +57,16 @@ class CostModel:
     def from_records(cls, results: Path, profile: str, profile_cost: dict, profile_steps: int) -> CostModel:
         """`results`: the folder of results/<spec>/<profile>/ record folders."""
         model = cls(dict(profile_cost), profile_steps)
-        records = [r for path in sorted(Path(results).glob(f"*/{profile}/*.json"))
-                   if (r := read_json(path)) and r.get("status") == "done" and r.get("wall_seconds")]
+        paths = sorted(Path(results).glob(f"*/{profile}/*.json"))
+        records = {(r["stage"], r["hash"], r.get("finished_at")): r for path in paths
+                   if (r := read_json(path)) and r.get("status") == "done" and r.get("wall_seconds")}.values()
         for r in records:
             if r["stage"] == "train":
                 model.agents[r["hash"]] = r["payload"]["config"]["model"]["name"]
         for r in records:
-            seconds, payload = float(r["wall_seconds"]), r["payload"]
+            # a training resumed after a kill records the seconds of its last process; its log counts them all
+            seconds = max(float(r["wall_seconds"]), (r.get("metrics") or {}).get("train_seconds", 0))
+            payload = r["payload"]
             if r["stage"] == "collect" and seconds / _frames(payload) <= FOUND_S:
                 continue
             model.own[r["hash"]].append(seconds)

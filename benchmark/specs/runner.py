@@ -15,7 +15,7 @@ from benchmark.specs.costs import SOURCES, CostModel
 from benchmark.specs.launchers import LauncherConfig, launch
 from benchmark.specs.plan import STAGES, Plan, Unit, run_dir
 from benchmark.specs.records import read_json
-from benchmark.specs.units import Context, is_current
+from benchmark.specs.units import Context, adopt, is_current, shared_record
 
 
 @dataclass
@@ -28,10 +28,13 @@ class StageReport:
 
 
 def status(unit: Unit, ctx: Context, rerun_failed: bool) -> str:
-    """cached | failed (kept: a deterministic error would repeat) | todo, by the unit's own record."""
+    """cached | shared (another spec's run made it: units.shared_record) | failed (kept: a
+    deterministic error would repeat) | todo, by the unit's own record."""
     record = read_json(ctx.record_path(unit))
     if not ctx.force and is_current(record, unit, ctx):
         return "cached"
+    if not ctx.force and shared_record(unit, ctx) is not None:
+        return "shared"
     if record is not None and record.get("hash") == unit.key and record.get("status") == "failed" \
             and not rerun_failed and not ctx.force:
         return "failed"
@@ -45,7 +48,8 @@ def statuses(plan: Plan, ctx: Context, rerun_failed: bool = False) -> dict[str, 
     needed = {f"train-{u.payload['train']}" for u in plan.units["evaluate"]
               if out[u.id] == "todo" and "train" in u.payload}
     for unit in plan.units["train"]:
-        if unit.id in needed and out[unit.id] == "cached" and not (run_dir(Path(ctx.cache), unit.key) / "checkpoint.pt").exists():
+        weights = run_dir(Path(ctx.cache), unit.key) / "checkpoint.pt"
+        if unit.id in needed and out[unit.id] in ("cached", "shared") and not weights.exists():
             out[unit.id] = "todo"
     return out
 
@@ -60,7 +64,8 @@ def estimate(plan: Plan, ctx: Context, costs: CostModel, rerun_failed: bool = Fa
         states = [state_of[u.id] for u in units]
         todo = [u for u, state in zip(units, states) if state == "todo"]
         priced = [costs.seconds(u) for u in todo]
-        out[stage] = {"units": len(units), "cached": states.count("cached"), "todo": len(todo),
+        out[stage] = {"units": len(units), "cached": states.count("cached") + states.count("shared"),
+                      "todo": len(todo),
                       "seconds": sum(s for s, _ in priced),
                       "sources": {src: n for src in SOURCES if (n := sum(1 for _, s in priced if s == src))}}
     return out
@@ -81,6 +86,8 @@ def run_plan(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: i
                 bad.add(unit.id)
                 continue
             state = state_of[unit.id]
+            if state == "shared":  # copied now; todo if the other spec's record went stale meanwhile
+                state = "cached" if adopt(unit, ctx) else "todo"
             if state == "cached":
                 report.cached += 1
             elif state == "failed":

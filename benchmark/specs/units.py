@@ -10,7 +10,7 @@ import os
 import shutil
 import time
 import traceback
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
@@ -66,7 +66,8 @@ def execute(unit: Unit, ctx: Context) -> dict:
 
 
 PROVENANCE = ("wall_seconds", "finished_at", "host", "python", "platform", "versions", "git", "kernels")
-TIMING = ("inference_hz", "wall_seconds")  # measured rates and times, in the metrics and per route: no rerun repeats them
+# measured rates and times, in the metrics and per route: no rerun repeats them
+TIMING = ("inference_hz", "wall_seconds", "train_seconds")
 
 
 def _outcome(record: dict) -> dict:
@@ -91,6 +92,30 @@ def is_current(record: dict | None, unit: Unit, ctx: Context) -> bool:
             on_disk = (read_json(Path(ctx.results) / f"train-{unit.payload['train']}.json") or {}).get("weights_sha256")
         return on_disk is not None and record.get("weights_sha256") == on_disk
     return True
+
+
+def shared_record(unit: Unit, ctx: Context) -> dict | None:
+    """A current record of `unit` made for another spec (results/<other spec>/<profile>/ beside this
+    spec's folder), None if there is none: a unit's key is what it computes, so Table 1's MILE is
+    Table 2's and Table 3's recurrent row."""
+    here = Path(ctx.results)
+    for path in sorted(here.parent.parent.glob(f"*/{here.name}/{unit.id}.json")):
+        if path.parent != here and is_current(record := read_json(path), unit, replace(ctx, results=str(path.parent))):
+            return record
+    return None
+
+
+def adopt(unit: Unit, ctx: Context) -> bool:
+    """Make this spec's record of `unit` current from another spec's (copied: it keeps the name of
+    the spec that ran it); whether this spec's record is current after."""
+    path = ctx.record_path(unit)
+    with locked(Path(ctx.results) / ".locks" / f"{unit.id}.lock"):
+        if is_current(read_json(path), unit, ctx):
+            return True
+        record = shared_record(unit, ctx)
+        if record is not None:
+            write_json(path, record)
+        return record is not None
 
 
 def weights_sha256(cache: Path, train_key: str) -> str | None:

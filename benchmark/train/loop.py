@@ -253,6 +253,8 @@ class Run:
                 self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase)
             torch.set_rng_state(ckpt["rng"])
             self.last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
+        # seconds the run had trained at its checkpoint (a killed run's too): the log and result count the whole run
+        self.earlier = self.saved = ckpt.get("seconds", 0.0) if ckpt else 0.0
         self.quiet = quiet
 
     def open(self) -> None:
@@ -261,12 +263,17 @@ class Run:
         self.log = open(self.out / "metrics.jsonl", "a")
         self.bar = tqdm(total=self.ends[-1], initial=self.step, desc=f"train ({self.precision})", unit="it",
                         disable=self.quiet)
-        self.start = time.perf_counter()
+        self.start = time.perf_counter() - self.earlier
+
+    def seconds(self) -> float:
+        """Seconds of this run since its log opened, its earlier processes' included."""
+        return round(time.perf_counter() - self.start, 2)
 
     def save_checkpoint(self) -> None:
+        self.saved = self.seconds()
         save_atomic({"model": self.model.state_dict(), "optimizer": self.optimizer.state_dict(),
                      "scheduler": self.scheduler.state_dict(), "rng": torch.get_rng_state(), "step": self.step,
-                     "loss": self.last}, self.path)
+                     "loss": self.last, "seconds": self.saved}, self.path)
 
     def phase_to_end(self, data: SequenceDataset, pool: list[int]) -> None:
         """The steps of the current phase on `data`. Its last step switches to the next phase's
@@ -297,7 +304,7 @@ class Run:
             self.bar.set_postfix(loss=f"{self.last['total']:.3f}")
             if self.step % tcfg.log_every == 0 or self.step in ends:
                 self.log.write(json.dumps({"step": self.step, "lr": self.scheduler.get_last_lr()[0], **self.last,
-                                           "seconds": round(time.perf_counter() - self.start, 2)}) + "\n")
+                                           "seconds": self.seconds()}) + "\n")
                 self.log.flush()
             if self.step % tcfg.checkpoint_every == 0 or self.step in ends:
                 self.save_checkpoint()
@@ -369,6 +376,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         run.phase_to_end(data, pool)
     run.close()
     result = {"final_loss": run.last.get("total", math.nan), "steps": run.step, "precision": precision,
+              "train_seconds": run.saved,  # to the last step's checkpoint: a finished run resumed reports it again
               **({"on_policy_frames": on_policy_frames} if on_policy_frames else {}),
               **({"coach_ppo": coach_summary(out)} if model.ppo is not None and model.ppo.iterations else {}),
               **open_loop(model, root, val_shards, window, fields, device, precision)}
