@@ -175,7 +175,7 @@ else
 fi
 sinfo
 log "0. tests/test_slurm.py against the cluster"
-nice -n 10 python -m pytest -q -p no:cacheprovider tests/test_slurm.py || die "tests/test_slurm.py failed"
+nice -n 10 python -m pytest -q -n 0 -p no:cacheprovider tests/test_slurm.py || die "tests/test_slurm.py failed"
 
 SPEC_NAME=$(python -c "import sys; from benchmark.specs.schema import load_spec; print(load_spec(sys.argv[1]).spec)" "$SPEC")
 bench() {  # NAME LAUNCHER [SEEDS]: the spec on ci into $WORK/NAME/{results,cache,tables}
