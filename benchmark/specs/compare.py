@@ -5,9 +5,10 @@ against local jobs) or an interrupted and resumed run gives what an uninterrupte
     python -m benchmark.specs.compare DIR_A DIR_B [--ignore inference_hz,train_seconds] [--subset]
 
 A folder is a results/<spec>/<profile> folder or any folder above ones. Wall-clock figures
-(--ignore, default inference_hz, wall_seconds, train_seconds) are left out: no rerun repeats them. With --subset, units that
-only B has are no difference (A reran part of B, e.g. one seed). Prints each difference; exit
-code 0 when there is none, 1 when there is one, 2 when a folder holds no records.
+(--ignore, default inference_hz, wall_seconds, train_seconds) are left out: no rerun repeats
+them. With --subset, units that only B has are no difference (A reran part of B, e.g. one seed).
+Prints each difference; exit code 0 when there is none, 1 when there is one, 2 when a folder
+holds no records.
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from typing import Any
 
 from benchmark.specs.records import read_json
 from benchmark.specs.units import TIMING  # measured rates and times: they differ between any two runs
-
 
 
 def load_records(folder: Path) -> dict[str, dict]:

@@ -254,7 +254,7 @@ class Run:
             torch.set_rng_state(ckpt["rng"])
             self.last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
         # seconds the run had trained at its checkpoint (a killed run's too): the log and result count the whole run
-        self.earlier = self.saved = ckpt.get("seconds", 0.0) if ckpt else 0.0
+        self.saved = ckpt.get("seconds", 0.0) if ckpt else 0.0
         self.quiet = quiet
 
     def open(self) -> None:
@@ -263,7 +263,7 @@ class Run:
         self.log = open(self.out / "metrics.jsonl", "a")
         self.bar = tqdm(total=self.ends[-1], initial=self.step, desc=f"train ({self.precision})", unit="it",
                         disable=self.quiet)
-        self.start = time.perf_counter() - self.earlier
+        self.start = time.perf_counter() - self.saved  # before any checkpoint of this process
 
     def seconds(self) -> float:
         """Seconds of this run since its log opened, its earlier processes' included."""
