@@ -287,18 +287,17 @@ import yaml
 run, cancelled_at = sys.argv[1], int(sys.argv[2])
 train = yaml.safe_load(open(f"{run}/config.yaml"))["train"]
 log = [json.loads(line) for line in open(f"{run}/metrics.jsonl")]
-segments = [[log[0]]]  # one per process that trained: a new one's step or clock goes back
-for prev, line in zip(log, log[1:]):
-    new = line["step"] <= prev["step"] or line["seconds"] < prev["seconds"]
-    (segments.append([line]) if new else segments[-1].append(line))
-for i, seg in enumerate(segments):
-    print(f"training process {i + 1}: logged steps {seg[0]['step']}-{seg[-1]['step']} "
-          f"in {seg[-1]['seconds']:.0f} s")
-starts = [seg[0]["step"] - train["log_every"] for seg in segments]  # the step each one began at
+segments = {}  # one per process that trained, by the step it began at
+for line in log:
+    segments.setdefault(line["began_at"], []).append(line)
+for i, seg in enumerate(segments.values()):
+    print(f"training process {i + 1}: logged steps {seg[0]['step']}-{seg[-1]['step']}, "
+          f"{seg[-1]['seconds']:.0f} s into the run")
+starts = list(segments)
 assert len(segments) == 3, f"expected 3 training processes (first, requeued, rerun), got {len(segments)}"
 assert starts[0] == 0 and all(s > 0 and s % train["checkpoint_every"] == 0 for s in starts[1:]), starts
 assert starts[2] == cancelled_at, (starts, cancelled_at)
-assert segments[-1][-1]["step"] == train["steps"]
+assert log[-1]["step"] == train["steps"]
 print(f"resumed from steps {starts[1]} (after the requeue) and {starts[2]} (after scancel), "
       f"finished at {train['steps']}")
 EOF

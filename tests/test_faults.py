@@ -86,7 +86,8 @@ def assert_resumes_to_the_uninterrupted_run(out: Path, data_root: Path, uninterr
                                             monkeypatch: pytest.MonkeyPatch) -> None:
     """A rerun starts at step `first` (not from scratch), ends with the uninterrupted run's loss,
     and leaves a log with each step once, equal to the uninterrupted log, whose seconds count on
-    from the checkpoint's (a resumed run's result counts the killed process's time too)."""
+    from the checkpoint's (a resumed run's result counts the killed process's time too); each line
+    names the step its process began at."""
     calls = hook_losses(monkeypatch, {})
     result = train(compose(ARGS), out, data_root, quiet=True)
     assert len(calls) == STEPS - first and result["steps"] == STEPS
@@ -96,6 +97,7 @@ def assert_resumes_to_the_uninterrupted_run(out: Path, data_root: Path, uninterr
     assert [e["total"] for e in log] == pytest.approx([e["total"] for e in good], abs=1e-5)
     seconds = [e["seconds"] for e in log]
     assert seconds == sorted(seconds) and result["train_seconds"] >= seconds[-1]
+    assert [e["began_at"] for e in log] == [0 if e["step"] <= first else first for e in log]
 
 
 # ---------------------------------------------------------------- 1: a NaN loss

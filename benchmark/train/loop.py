@@ -264,6 +264,7 @@ class Run:
         self.bar = tqdm(total=self.ends[-1], initial=self.step, desc=f"train ({self.precision})", unit="it",
                         disable=self.quiet)
         self.start = time.perf_counter() - self.saved  # before any checkpoint of this process
+        self.began = self.step  # logged with each line: which process of a resumed run wrote it
 
     def seconds(self) -> float:
         """Seconds of this run since its log opened, its earlier processes' included."""
@@ -304,7 +305,7 @@ class Run:
             self.bar.set_postfix(loss=f"{self.last['total']:.3f}")
             if self.step % tcfg.log_every == 0 or self.step in ends:
                 self.log.write(json.dumps({"step": self.step, "lr": self.scheduler.get_last_lr()[0], **self.last,
-                                           "seconds": self.seconds()}) + "\n")
+                                           "seconds": self.seconds(), "began_at": self.began}) + "\n")
                 self.log.flush()
             if self.step % tcfg.checkpoint_every == 0 or self.step in ends:
                 self.save_checkpoint()
