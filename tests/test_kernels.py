@@ -1,12 +1,15 @@
 """Portable kernels (benchmark/kernels.py): the same floats whichever kernels this CPU would
 otherwise pick (other CPUs emulated by the variables that cap ATen's, oneDNN's, MKL's and NumPy's
-instruction sets), and a clear error when they are chosen after torch has computed."""
+instruction sets), a clear error when they are chosen after torch has computed, and the CPU as a
+record names it."""
 
 from __future__ import annotations
 
 import os
 import subprocess
 import sys
+
+from benchmark import kernels
 
 # A few training steps of a small conv net: convolutions, a norm, a linear layer, fused AdamW.
 TRAIN = """
@@ -64,3 +67,13 @@ def test_portable_kernels_after_the_first_tensor_operation_is_an_error():
     env = {k: v for k, v in os.environ.items() if k not in {"ATEN_CPU_CAPABILITY", "MKL_CBWR"}}
     out = subprocess.run([sys.executable, "-c", late], env=env, capture_output=True, text=True)
     assert out.returncode == 1 and "KernelError: portable kernels: torch already dispatches to" in out.stderr
+
+
+def test_a_bare_vm_cpu_name_gets_its_family_and_model(tmp_path):
+    """Two generations of VM that both call themselves "AMD EPYC" are told apart in a record."""
+    info = tmp_path / "cpuinfo"
+    cpu = "processor\t: {n}\nvendor_id\t: AuthenticAMD\ncpu family\t: 26\nmodel\t\t: 2\nmodel name\t: AMD EPYC\n"
+    info.write_text(cpu.format(n=0) + "\n" + cpu.format(n=1).replace("26", "25"))
+    assert kernels.cpu_name(info) == "AMD EPYC (family 26, model 2)"
+    info.write_text("processor\t: 0\nBogoMIPS\t: 50.00\n")  # no model name (an ARM board): the platform's
+    assert kernels.cpu_name(info) and "family" not in kernels.cpu_name(info)
