@@ -19,6 +19,7 @@ from benchmark.data.dataset import SequenceDataset
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route, drive_routes
 from benchmark.profiles import profile_from
+from benchmark.sensors.bev import CLASSES
 from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config, collate,
                                   resolve_precision, sampling_pool, train, training_device)
 
@@ -59,6 +60,15 @@ def test_killed_run_resumes_to_the_same_loss(tmp_path, data_root, uninterrupted)
     assert abs(a["final_loss"] - b["final_loss"]) < 1e-5
     log = [json.loads(line) for line in (uninterrupted / "metrics.jsonl").read_text().splitlines()]
     assert log[-1]["total"] < log[0]["total"]  # it learns
+
+
+def test_the_bev_iou_is_recorded_per_class_and_its_mean_is_the_headline(uninterrupted):
+    """val_bev_iou_by_class names the BEV classes the held-out frames hold; their mean is val_bev_iou."""
+    result = json.loads((uninterrupted / "result.json").read_text())
+    by_class = result["val_bev_iou_by_class"]
+    assert {"background", "road"} <= by_class.keys() <= set(CLASSES)
+    assert all(0 <= v <= 1 for v in by_class.values())
+    assert np.mean(list(by_class.values())) == pytest.approx(result["val_bev_iou"], abs=1e-6)
 
 
 def test_speed_change_windows_are_drawn_event_repeat_times(data_root, uninterrupted):

@@ -37,6 +37,15 @@ def usage() -> str:
             + f"train keys: {keys}\n")
 
 
+def _brief(value: object) -> str:
+    """A result's value to 4 significant digits, those of a per-class dict too."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k}: {_brief(v)}" for k, v in value.items()) + "}"
+    return str(value)
+
+
 def main(argv: list[str]) -> int:
     if any(a in ("-h", "--help") for a in argv):
         print(usage(), end="")
@@ -56,7 +65,7 @@ def main(argv: list[str]) -> int:
     except TrainingError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(f"{out}: " + ", ".join(f"{k} {v:.4g}" if isinstance(v, float) else f"{k} {v}" for k, v in result.items()))
+    print(f"{out}: " + ", ".join(f"{k} {_brief(v)}" for k, v in result.items()))
     return 0
 
 

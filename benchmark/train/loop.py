@@ -40,6 +40,7 @@ from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
 from benchmark.models.trainable import Trainable
 from benchmark.profiles import profile_from
+from benchmark.sensors.bev import CLASSES
 from benchmark.train.checkpoint import TrainingError, save_atomic
 from benchmark.train.ppo import coach_summary, fine_tune
 
@@ -404,8 +405,8 @@ def own_scores(model: Trainable, data: SequenceDataset, device: torch.device, pr
 @torch.no_grad()
 def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fields: tuple[str, ...], device: torch.device,
               precision: str) -> dict:
-    """Validation action L1, steering correlation, BEV IoU (mean over the classes present) and KL
-    on held-out episodes."""
+    """Validation action L1, steering correlation, BEV IoU (mean over the classes present, and
+    per class) and KL on held-out episodes."""
     if not shards:
         return {}
     data = SequenceDataset(root, window, stride=window, fields=fields, shards=shards)
@@ -414,7 +415,7 @@ def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fiel
     if result is not None:
         model.train()
         return result
-    action_err, kl, inter, union, steer = [], [], torch.zeros(8), torch.zeros(8), []
+    action_err, kl, inter, union, steer = [], [], torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES)), []
     for start in range(0, len(data), 8):
         batch = collate([data[i] for i in range(start, min(start + 8, len(data)))], device)
         with autocast(device, precision):
@@ -428,7 +429,7 @@ def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fiel
         if "bev" in out:
             pred = out["bev"]["segmentation"][-1].argmax(1).cpu()
             target = batch["bev"][:, :frames].flatten(0, 1).long().cpu()
-            for c in range(8):
+            for c in range(len(CLASSES)):
                 inter[c] += ((pred == c) & (target == c)).sum()
                 union[c] += ((pred == c) | (target == c)).sum()
     model.train()
@@ -442,4 +443,7 @@ def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fiel
     present = union > 0
     if present.any():
         result["val_bev_iou"] = float((inter[present] / union[present]).mean())
+        # per class: whether the world model keeps what the policy must act on (a light's colour)
+        result["val_bev_iou_by_class"] = {name: float(inter[c] / union[c]) for c, name in enumerate(CLASSES)
+                                          if present[c]}
     return result
