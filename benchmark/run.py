@@ -114,6 +114,7 @@ def main(argv: list[str] | None = None) -> int:
     except (SpecError, ConfigError, TownError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+    from benchmark import kernels
     from benchmark.specs.paths import cache_dir
     from benchmark.specs.costs import CostModel
     from benchmark.specs.runner import estimate, run_plan, summary_text
@@ -123,7 +124,8 @@ def main(argv: list[str] | None = None) -> int:
     ctx = Context(str(results), str(cache), spec.spec, spec.version, args.profile, args.force,
                   str(Path(args.video).resolve()) if args.video else None)
     profile_cfg = compose([f"profile={args.profile}"])
-    costs = CostModel.from_records(Path(args.results), args.profile, dict(profile_cfg.cost), profile_cfg.train.steps)
+    costs = CostModel.from_records(Path(args.results), args.profile, dict(profile_cfg.cost), profile_cfg.train.steps,
+                                   kernels.cpu_name())
     cores = usable_cores() if launcher.name == "local" else None
     plan_text = describe(plan, estimate(plan, ctx, costs, args.rerun_failed), args.max_parallel, cores)
     print(plan_text)
@@ -174,8 +176,8 @@ def describe(plan, costs: dict, max_parallel: int, cores: int | None = None) -> 
         lines.append(f"  {stage:>9} {c['units']:>6} {c['cached']:>7} {c['todo']:>7} {_duration(c['seconds']):>10}  {sources}")
     jobs = ", ".join(f"{n} {stage}" for stage, n in at_once.items())
     lines.append(f"  estimated: {_duration(total)} of work, about {_duration(wall)} with {jobs} job(s) at once "
-                 f"(priced by the unit's own record, by records of its kind on this profile, or by the "
-                 f"profile's figure: benchmark/specs/costs.py)")
+                 f"(priced by the unit's own record, by records of its kind on this profile, this CPU's first, "
+                 f"or by the profile's figure: benchmark/specs/costs.py)")
     return "\n".join(lines)
 
 

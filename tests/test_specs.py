@@ -191,6 +191,24 @@ def test_costs_come_from_the_records_made(tmp_path):
     assert costs.seconds(collect) == (7, "profile")
 
 
+def test_records_made_on_this_cpu_price_first(tmp_path):
+    """The same training took 100 s on CPU A and 300 s on CPU B: a machine with either CPU prices
+    the next seed by its own; one with another CPU, or records without a CPU, by the median of all."""
+    plan = expand(load_spec(SPECS_DIR / "baselines.yaml"), "ci", (0, 1, 2))
+    train = {u.name: u for u in plan.units["train"]}
+    for unit, seconds, cpu in ((train["train mile seed 0"], 100.0, "A"), (train["train mile seed 1"], 300.0, "B")):
+        write_json(tmp_path / "spec" / "ci" / f"{unit.id}.json",
+                   {"hash": unit.key, "stage": unit.stage, "status": "done", "payload": unit.payload,
+                    "wall_seconds": seconds, "metrics": {}, "kernels": {"cpu": cpu}})
+    seed2 = train["train mile seed 2"]
+    priced = {cpu: CostModel.from_records(tmp_path, "ci", {"collect": 1, "train": 1, "route": 1}, 1, cpu).seconds(seed2)
+              for cpu in ("A", "B", "C", None)}
+    assert priced == {"A": (100.0, "similar"), "B": (300.0, "similar"), "C": (200.0, "similar"),
+                      None: (200.0, "similar")}
+    b = CostModel.from_records(tmp_path, "ci", {"collect": 1, "train": 1, "route": 1}, 1, "B")
+    assert b.seconds(train["train mile seed 0"]) == (300.0, "similar")  # this CPU's kind before A's own record
+
+
 def test_records_are_written_whole(tmp_path):
     path = tmp_path / "r.json"
     write_json(path, {"a": 1})

@@ -4,7 +4,8 @@ profile (a training per step of the same model config, then of the same model; a
 route of the same agent; a collection per frame), else the profile's cost figure
 (benchmark/conf/profile). The records are every spec's under the results folder, so a spec never
 run before is priced by what its models cost in the others (a record another spec copied counts
-once)."""
+once). Records made on this machine's CPU (as their `kernels.cpu` names it) price first: one small
+MILE training costs 2.5x more on one 2-core CPU than on another (docs/speed.md)."""
 
 from __future__ import annotations
 
@@ -52,14 +53,26 @@ class CostModel:
     per_route: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # agent
     per_frame: list[float] = field(default_factory=list)
     agents: dict[str, str] = field(default_factory=dict)  # train key -> model name
+    here: CostModel | None = None  # the same, from the records made on this CPU alone
 
     @classmethod
-    def from_records(cls, results: Path, profile: str, profile_cost: dict, profile_steps: int) -> CostModel:
-        """`results`: the folder of results/<spec>/<profile>/ record folders."""
-        model = cls(dict(profile_cost), profile_steps)
+    def from_records(cls, results: Path, profile: str, profile_cost: dict, profile_steps: int,
+                     cpu: str | None = None) -> CostModel:
+        """`results`: the folder of results/<spec>/<profile>/ record folders; `cpu`: this machine's
+        (benchmark.kernels.cpu_name), whose records price a unit before the others'."""
         paths = sorted(Path(results).glob(f"*/{profile}/*.json"))
-        records = {(r["stage"], r["hash"], r.get("finished_at")): r for path in paths
-                   if (r := read_json(path)) and r.get("status") == "done" and r.get("wall_seconds")}.values()
+        records = list({(r["stage"], r["hash"], r.get("finished_at")): r for path in paths
+                        if (r := read_json(path)) and r.get("status") == "done" and r.get("wall_seconds")}.values())
+        model = cls._of(records, profile_cost, profile_steps)
+        same = [r for r in records if (r.get("kernels") or {}).get("cpu") == cpu]
+        if cpu and same and len(same) < len(records):
+            model.here = cls._of(same, profile_cost, profile_steps)
+            model.here.agents = model.agents  # one map: a training made elsewhere names its evaluations' agent
+        return model
+
+    @classmethod
+    def _of(cls, records: list[dict], profile_cost: dict, profile_steps: int) -> CostModel:
+        model = cls(dict(profile_cost), profile_steps)
         for r in records:
             if r["stage"] == "train":
                 model.agents[r["hash"]] = r["payload"]["config"]["model"]["name"]
@@ -91,6 +104,8 @@ class CostModel:
 
     def seconds(self, unit: Unit) -> tuple[float, str]:
         """(estimated wall seconds, source: one of SOURCES)."""
+        if self.here is not None and (found := self.here.seconds(unit))[1] != "profile":
+            return found
         if self.own.get(unit.key):
             return statistics.median(self.own[unit.key]), "record"
         p = unit.payload
