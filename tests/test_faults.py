@@ -318,6 +318,8 @@ def test_a_half_written_record_reruns_only_its_unit(two_runners, tmp_path, capsy
     assert all(after[k] == before[k] for k in before if k != train_record.name)
     lost, redone = json.loads(before[train_record.name]), json.loads(after[train_record.name])
     assert redone["status"] == "done" and redone["weights_sha256"] == lost["weights_sha256"]
+    by_class = "val_bev_iou_by_class"  # approx compares flat mappings only
+    assert redone["metrics"].pop(by_class) == pytest.approx(lost["metrics"].pop(by_class), rel=1e-6)
     assert redone["metrics"] == pytest.approx(lost["metrics"], rel=1e-6)  # final_loss too, not NaN
 
 
