@@ -133,6 +133,28 @@ def test_labels_counts_braking_and_going_at_standstill(tmp_path, capsys):
     assert labels.main([str(tmp_path / "nothing")]) == 2 and "neither a data set" in capsys.readouterr().err
 
 
+def test_bev_classes_counts_each_class_s_pixels_and_frames(tmp_path, capsys):
+    from benchmark.diagnostics import bev_classes
+    from benchmark.sensors.bev import CLASSES
+
+    shard = tmp_path / "data" / "shard-00000"
+    shard.mkdir(parents=True)
+    bev = np.zeros((2, 4, 4), np.uint8)  # background, but: 6 road pixels over both frames, 2 red-light ones in one
+    bev[:, 0, :3] = CLASSES.index("road")
+    bev[1, 3, :2] = CLASSES.index("red_light")
+    np.save(shard / "bev.npy", bev)
+    (shard / "episode.json").write_text(json.dumps({"frames": 2}))
+    (shard.parent / "manifest.json").write_text(json.dumps({"shards": ["shard-00000"]}))
+    counts = bev_classes.class_counts(shard.parent)
+    red, road = CLASSES.index("red_light"), CLASSES.index("road")
+    assert int(counts["total"]) == 2 and counts["pixels"].sum() == 32
+    assert (counts["pixels"][road], counts["frames"][road]) == (6, 2)
+    assert (counts["pixels"][red], counts["frames"][red]) == (2, 1)
+    assert bev_classes.main([str(shard.parent)]) == 0
+    red_line = next(line for line in capsys.readouterr().out.splitlines() if "red_light" in line)
+    assert red_line.split()[1:] == ["6.250", "50.0", "2.0"]
+
+
 def test_the_pulses_peak_scales_every_pulse():
     """`throttle_noise_peak` (DataConfig) is the pulses' amplitude: the same draws at half the peak
     give half of every perturbation."""
