@@ -5,7 +5,7 @@ route of the same agent; a collection per frame), else the profile's cost figure
 (benchmark/conf/profile). The records are every spec's under the results folder, so a spec never
 run before is priced by what its models cost in the others (a record another spec copied counts
 once). Records made on this machine's CPU (as their `kernels.cpu` names it) price first: one small
-MILE training costs 2.5x more on one 2-core CPU than on another (docs/speed.md)."""
+MILE training took 2.5x longer on one 2-core machine than on another (docs/speed.md)."""
 
 from __future__ import annotations
 
