@@ -105,9 +105,8 @@ def cpu_name(cpuinfo: Path = Path("/proc/cpuinfo")) -> str:
     """The CPU's model name with its family and model numbers (/proc/cpuinfo: a VM's name can be
     as bare as "AMD EPYC", which spans generations), else the platform's processor string."""
     try:
-        fields = dict(line.split(":", 1) for line in cpuinfo.read_text().split("\n\n")[0].splitlines()
-                      if ":" in line)
-        fields = {k.strip(): v.strip() for k, v in fields.items()}
+        first = cpuinfo.read_text().split("\n\n")[0]  # the first processor's block
+        fields = {k.strip(): v.strip() for k, v in (line.split(":", 1) for line in first.splitlines() if ":" in line)}
         if "model name" in fields:
             numbers = [f"{key.split()[-1]} {fields[key]}" for key in ("cpu family", "model") if key in fields]
             return fields["model name"] + (f" ({', '.join(numbers)})" if numbers else "")

@@ -21,7 +21,7 @@ from benchmark.diagnostics.labels import data_sets
 from benchmark.sensors.bev import CLASSES
 
 
-def class_counts(root: Path) -> dict[str, np.ndarray]:
+def class_counts(root: Path) -> dict:
     """Over every shard of one data set: `pixels` and `frames` (frames holding it) per class, and `total` frames."""
     shards = json.loads((root / "manifest.json").read_text())["shards"]
     pixels, frames, total = np.zeros(len(CLASSES)), np.zeros(len(CLASSES)), 0
@@ -33,7 +33,7 @@ def class_counts(root: Path) -> dict[str, np.ndarray]:
             hits = flat == c
             pixels[c] += hits.sum()
             frames[c] += hits.any(1).sum()
-    return {"pixels": pixels, "frames": frames, "total": np.array(total)}
+    return {"pixels": pixels, "frames": frames, "total": total}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -46,11 +46,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     for d, c in rows:
-        print(f"{d}: {int(c['total'])} frames")
+        print(f"{d}: {c['total']} frames")
         print(f"  {'class':<14} {'pixels %':>9} {'frames %':>9} {'pixels a frame':>15}")
         for i, name in enumerate(CLASSES):
             share = 100 * c["pixels"][i] / c["pixels"].sum()
-            held = 100 * c["frames"][i] / max(int(c["total"]), 1)
+            held = 100 * c["frames"][i] / max(c["total"], 1)
             size = c["pixels"][i] / max(c["frames"][i], 1)
             print(f"  {name:<14} {share:>9.3f} {held:>9.1f} {size:>15.1f}")
     return 0

@@ -442,8 +442,9 @@ def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fiel
         result["val_kl"] = float(np.mean(kl))
     present = union > 0
     if present.any():
-        result["val_bev_iou"] = float((inter[present] / union[present]).mean())
+        iou = inter[present] / union[present]
+        result["val_bev_iou"] = float(iou.mean())
         # per class: whether the world model keeps what the policy must act on (a light's colour)
-        result["val_bev_iou_by_class"] = {name: float(inter[c] / union[c]) for c, name in enumerate(CLASSES)
-                                          if present[c]}
+        names = [name for name, kept in zip(CLASSES, present) if kept]
+        result["val_bev_iou_by_class"] = dict(zip(names, iou.tolist()))
     return result
