@@ -1,12 +1,14 @@
 """Driving metrics of MILE's closed-loop evaluation, rebuilt without CARLA.
 
-Scores are computed as MILE's evaluation computed them, Roach's carla_gym on the CARLA
-leaderboard 1.0 (driving_score = route_completion x infraction_penalty): the outside-lane share
-of the completed route in the penalty, per-km rates by completed route km, collisions
-de-duplicated as CARLA's CollisionTest does, episodes ended by its termination rules (with
-MILE's 90 s blocked limit and carla_gym's two route deviation rules), and the per-step reward
-is Roach's, the one MILE reports.  Only numpy and the standard library are imported so scores
-can be recomputed from a JSON log anywhere.
+Scores are computed as MILE's evaluation computed them, Roach's carla_gym (zhejz/carla-roach,
+which wayveai/mile vendors) on the CARLA leaderboard 1.0's coefficients: driving_score =
+route_completion x infraction_penalty, the outside- and wrong-lane route progress as a share of
+the completed route in the penalty, per-km rates by completed route km, collisions de-duplicated
+as carla_gym's `criteria/collision.py` does, episodes ended by its `terminal/leaderboard.py` rules
+(MILE's 90 s blocked limit, the two route deviation rules), and the per-step reward is Roach's,
+the one MILE reports.  docs/metrics.md gives each rule with the carla_gym function it follows.
+Only numpy and the standard library are imported so scores can be recomputed from a JSON log
+anywhere.
 """
 
 from __future__ import annotations
@@ -30,23 +32,24 @@ INFRACTION_TYPES: tuple[str, ...] = tuple(PENALTY) + ("outside_lane", "route_dev
 """Every logged event type; outside_lane acts on IP through the distance fraction,
 route_deviation and agent_blocked only end the episode."""
 
-SCORING_VERSION = 2  # of the rules below; an evaluation's key holds it, so records scored by other rules rerun
+SCORING_VERSION = 3  # of the rules below; an evaluation's key holds it, so records scored by other rules rerun
 BLOCKED_SECONDS = 90.0  # MILE's evaluation; the leaderboard uses 180 s.
 BLOCKED_SPEED = 0.1  # m/s
 DEVIATION_METRES = 30.0  # farther from the route ends it at once
-OFF_ROUTE_METRES = 15.0  # driving farther than this from the route counts towards...
+OFF_ROUTE_METRES = 15.0  # route progress made farther than this from the route counts towards...
 OFF_ROUTE_FRACTION = 0.3  # ...this fraction of the route length, beyond which it ends (carla_gym route_deviation.py)
-COMPLETION_FRACTION = 0.99
-COMPLETION_DISTANCE = 10.0  # m
-COLLISION_SAME_ACTOR_SECONDS = 5.0
+COMPLETION_FRACTION = 0.99  # more than this share of the route...
+COMPLETION_DISTANCE = 10.0  # ...and nearer than this (m) to its end (TaskVehicle._is_route_completed)
+GUARD_SPEED = 0.5  # m/s: carla_gym has no timeout; an episode ends unfinished only after route length / this
 COLLISION_AREA_METRES = 3.0  # a contact this close to a registered spot is the same collision...
-COLLISION_FORGET_METRES = 5.0  # ...and a spot is kept until the ego is this far (MAX_AREA_OF_COLLISION)
-PER_KM_FLOOR = 0.001  # km: the least completed route distance a per-km rate divides by (carla_gym)
-PER_KM_CONVENTION = "each route's count / its completed route km (RC x length, at least 0.001 km), mean over routes"
+COLLISION_FORGET_METRES = 5.0  # ...and a spot is kept until the ego is this far (max_area_of_collision)
+MAP_ACTOR = 0  # the map's own geometry: CARLA's actor id 0, which never arms the same-actor memory
+PER_KM_FLOOR = 0.001  # km: the least completed route distance a per-km rate and the lane share divide by
+PER_KM_CONVENTION = "each route's count / its route progress km (at least 0.001 km), mean over routes"
 
 V_MAX = 6.0  # m/s, Roach's maximum desired speed
 VEHICLE_MARGIN = 8.0  # m
-VEHICLE_RANGE = 9.5  # m, vehicles farther than this are no hazard
+VEHICLE_RANGE = 9.5  # m, a vehicle or pedestrian farther than this is no hazard (proximity_threshold)
 PEDESTRIAN_MARGIN = 6.0  # m
 LIGHT_MARGIN = 5.0  # m, red/yellow light or stop sign
 SLOWDOWN_METRES = 5.0  # m beyond the margin over which the target speed ramps to V_MAX
@@ -88,16 +91,18 @@ def _type_of(infraction: Infraction | Mapping[str, Any]) -> str:
 def infraction_penalty(
     infractions: list[Infraction] | list[dict[str, Any]], outside_lane_fraction: float
 ) -> float:
-    """Leaderboard IP in [0, 1]: product of coefficients times the in-lane distance fraction."""
+    """carla_gym's `score_penalty`: product of coefficients times (1 - the outside- and wrong-lane
+    share of the completed route), not clipped, so it is negative beyond a share of 1
+    (EgoVehicleHandler.tick)."""
     penalty = 1.0
     for infraction in infractions:
         penalty *= PENALTY.get(_type_of(infraction), 1.0)
-    return penalty * (1.0 - float(np.clip(outside_lane_fraction, 0.0, 1.0)))
+    return penalty * (1.0 - float(outside_lane_fraction))
 
 
 def driving_score(route_completion: float, infraction_penalty: float) -> float:
-    """Leaderboard DS of one route; both arguments and the result are fractions in [0, 1]."""
-    return route_completion * infraction_penalty
+    """carla_gym's `score_composed` of one route: max(RC x IP, 0), fractions."""
+    return max(route_completion * infraction_penalty, 0.0)
 
 
 def _distance(a: tuple[float, float], b: tuple[float, float]) -> float:
@@ -105,77 +110,80 @@ def _distance(a: tuple[float, float], b: tuple[float, float]) -> float:
 
 
 class CollisionFilter:
-    """Counts a contact once, as CARLA leaderboard 1.0's CollisionTest does.
+    """Counts a contact once, as carla_gym's `criteria/collision.py` (the leaderboard's
+    CollisionTest) does; a physics engine reports one crash as many contacts.
 
-    A physics engine reports one crash as many contacts; without this filter a
-    single scrape would multiply IP by 0.6 several times.
+    Per tick, the contacts are tested first (`register`, the sensor's `_on_collision`), then the
+    memory is pruned (`tick`, `Collision.tick`): a contact within 3 m of a registered spot of the
+    ego is the same collision, a spot is forgotten once the ego is more than 5 m from it, and the
+    last actor hit is not counted again. carla_gym's 5 s expiry of that actor compares the
+    episode's clock with the simulator's absolute clock (`relative_simulation_time -
+    collision_time`, the latter the event's timestamp), so it never expires within an episode:
+    the same actor counts again only after another actor was hit. The map's geometry
+    (MAP_ACTOR) never becomes the last actor. At most one collision counts per tick: the sensor
+    keeps only the latest event's info for the tick to return.
     """
 
     def __init__(self) -> None:
         self.locations: list[tuple[float, float]] = []
         self.last_actor: int | None = None
-        self.last_time = -math.inf
+        self.counted: dict[str, Any] | None = None
 
-    def update(self, ego_position: tuple[float, float], time: float | None = None) -> None:
-        """Forget collision locations the ego has left (call every tick).
-
-        With `time`, also forget the last actor once its 5 s window is over.
-        """
-        self.locations = [p for p in self.locations if _distance(p, ego_position) <= COLLISION_FORGET_METRES]
-        if time is not None and time - self.last_time > COLLISION_SAME_ACTOR_SECONDS:
-            self.last_actor = None
-
-    def register(
-        self, actor: int | None, position: tuple[float, float], time: float, ego_position: tuple[float, float]
-    ) -> bool:
-        """True if this contact counts as a new collision.
-
-        `position` (the contact point) does not enter the decision: as in CARLA,
-        the area rule registers and tests the ego's own location.  `actor` None is a
-        static object, which never arms the same-actor rule.
-        """
-        self.update(ego_position, time)
-        if actor is not None and actor == self.last_actor:
+    def register(self, actor: int, ego_position: tuple[float, float], event: dict[str, Any] | None = None) -> bool:
+        """True if this contact counts as a new collision; `event` then becomes the tick's one.
+        As in CARLA, the area rule registers and tests the ego's own location."""
+        if self.last_actor is not None and actor == self.last_actor:
             return False
         if any(_distance(p, ego_position) <= COLLISION_AREA_METRES for p in self.locations):
             return False
         self.locations.append((float(ego_position[0]), float(ego_position[1])))
-        self.last_time = time
-        self.last_actor = actor
+        if actor != MAP_ACTOR:
+            self.last_actor = actor
+        self.counted = event
         return True
+
+    def tick(self, ego_position: tuple[float, float]) -> dict[str, Any] | None:
+        """End of a tick: forget the spots the ego has left; the tick's counted collision, if any."""
+        self.locations = [p for p in self.locations if _distance(p, ego_position) <= COLLISION_FORGET_METRES]
+        counted, self.counted = self.counted, None
+        return counted
 
 
 class TerminationMonitor:
-    """Decides when a route episode ends, with the leaderboard's rules in its order. The route
-    deviation rule is carla_gym's, both halves: farther than 30 m from the route, or more than 30 %
-    of the route length driven farther than 15 m from it. `timeout` is a guard against an episode
-    that never ends (carla_gym has none; docs/deviations.md)."""
+    """Decides when a route episode ends, by carla_gym's `terminal/leaderboard.py` in its order:
+    the route completed (`TaskVehicle._is_route_completed`), blocked (`criteria/blocked.py`), route
+    deviation (`criteria/route_deviation.py`, both halves: farther than 30 m from the route, or more
+    than 30 % of the route length of route progress made farther than 15 m from it). carla_gym has
+    no timeout; `guard` ends an episode unfinished only where no drive at GUARD_SPEED or faster
+    can be (it is scored as any unfinished route)."""
 
-    def __init__(self, route_length: float, timeout: float) -> None:
+    def __init__(self, route_length: float) -> None:
         self.route_length = route_length
-        self.timeout = timeout
-        self.slow_since: float | None = None
-        self.off_route_metres = 0.0
+        self.guard = route_length / GUARD_SPEED + BLOCKED_SECONDS
+        self.last_moving: float | None = None
+        self.off_route_progress = 0.0
+        self.progress = 0.0
 
     def update(
         self, time: float, speed: float, progress: float, distance_to_route: float, distance_to_end: float,
-        travelled: float,
     ) -> str | None:
-        """The termination reason at this tick (`travelled`: metres driven since the last), or None."""
+        """The termination reason at this tick, or None."""
+        made = max(0.0, progress - self.progress)
+        self.progress = max(self.progress, progress)
         if distance_to_route > OFF_ROUTE_METRES:
-            self.off_route_metres += travelled
-        if speed < BLOCKED_SPEED:
-            if self.slow_since is None:
-                self.slow_since = time
+            self.off_route_progress += made
+        blocked = False
+        if speed < BLOCKED_SPEED and self.last_moving is not None:
+            blocked = time - self.last_moving > BLOCKED_SECONDS
         else:
-            self.slow_since = None
-        if progress >= COMPLETION_FRACTION * self.route_length and distance_to_end <= COMPLETION_DISTANCE:
+            self.last_moving = time
+        if self.progress > COMPLETION_FRACTION * self.route_length and distance_to_end < COMPLETION_DISTANCE:
             return "route_completed"
-        if distance_to_route > DEVIATION_METRES or self.off_route_metres > OFF_ROUTE_FRACTION * self.route_length:
-            return "route_deviation"
-        if self.slow_since is not None and time - self.slow_since >= BLOCKED_SECONDS:
+        if blocked:
             return "agent_blocked"
-        if time >= self.timeout:
+        if distance_to_route > DEVIATION_METRES or self.off_route_progress > OFF_ROUTE_FRACTION * self.route_length:
+            return "route_deviation"
+        if time > self.guard:
             return "timeout"
         return None
 
@@ -189,12 +197,9 @@ def _hazard_speed(distance: float | None, margin: float) -> float:
 def desired_speed(
     vehicle_distance: float | None, pedestrian_distance: float | None, light_distance: float | None
 ) -> float:
-    """Roach's hazard-limited target speed (m/s); None means no such hazard.
-
-    `light_distance` is the nearest red/yellow light or stop sign.
-    """
-    if vehicle_distance is not None and vehicle_distance > VEHICLE_RANGE:
-        vehicle_distance = None
+    """Roach's hazard-limited target speed (m/s) from the hazards' centre distances; None means
+    no such hazard (`reward/valeo_action.py`). `light_distance` is the red/yellow light's or the
+    stop sign's. Which actor is a hazard is the world's to find (benchmark.sim.hazards)."""
     return min(
         V_MAX,
         _hazard_speed(vehicle_distance, VEHICLE_MARGIN),
@@ -231,6 +236,7 @@ class RouteMetrics:
         self.progress = 0.0
         self.metres = 0.0
         self.outside_progress = 0.0
+        self.wrong_progress = 0.0
         self.reward = 0.0
         self.ticks = 0
         self.infractions: list[Infraction] = []
@@ -243,13 +249,15 @@ class RouteMetrics:
         progress: float,
         outside_lane: bool,
         reward: float,
+        wrong_lane: bool = False,
     ) -> None:
         """Accumulate one simulator step; `time` and `position` are accepted for the
-        caller's uniform call but do not enter the scores. The outside-lane share is of route
-        progress, as carla_gym's: the route made while outside the lanes (driving off and back
-        makes none)."""
-        if outside_lane:
-            self.outside_progress += max(0.0, progress - self.progress)
+        caller's uniform call but do not enter the scores. The outside- and wrong-lane metres are
+        route progress, as carla_gym's (`distance_traveled` of `criteria/outside_route_lane.py`):
+        the route made in the tick, each flag adding it (driving off and back makes none)."""
+        made = max(0.0, progress - self.progress)
+        self.outside_progress += made if outside_lane else 0.0
+        self.wrong_progress += made if wrong_lane else 0.0
         self.progress = max(self.progress, progress)
         self.metres += travelled
         self.reward += reward
@@ -259,12 +267,14 @@ class RouteMetrics:
         self.infractions.append(infraction)
 
     def result(self, termination: str) -> dict[str, Any]:
-        """Route scores in paper units (0-100 for RC, IP, DS) plus the log to rebuild them."""
+        """Route scores in paper units (0-100 for RC, IP, DS) plus the log to rebuild them, as
+        carla_gym's `EgoVehicleHandler.tick` computes its `episode_stat`: the lane shares and the
+        per-km rates divide by the route progress (at least 1 m), RC is 1 for a completed route."""
         completion = 1.0 if termination == "route_completed" else min(1.0, self.progress / self.route_length)
-        completed = completion * self.route_length  # m
-        outside = float(np.clip(self.outside_progress / completed, 0.0, 1.0)) if completed > 0 else 0.0
-        penalty = infraction_penalty(self.infractions, outside)
-        per_km = max(PER_KM_FLOOR, completed / 1000.0)
+        completed_km = max(PER_KM_FLOOR, self.progress / 1000.0)
+        outside = self.outside_progress / 1000.0 / completed_km
+        wrong = self.wrong_progress / 1000.0 / completed_km
+        penalty = infraction_penalty(self.infractions, outside + wrong)
         counts = {t: 0 for t in INFRACTION_TYPES}
         for infraction in self.infractions:
             counts[infraction.type] += 1
@@ -275,11 +285,13 @@ class RouteMetrics:
             "reward": self.reward,
             "norm_reward": self.reward / self.ticks if self.ticks else 0.0,
             "km": self.metres / 1000.0,  # driven
+            "route_progress": self.progress,  # m, carla_gym's route_completed_in_m
             "ticks": self.ticks,
             "termination": termination,
-            "outside_lane_fraction": outside,
+            "outside_lane_fraction": outside + wrong,  # the share IP takes
+            "wrong_lane_fraction": wrong,
             "infractions": counts,
-            "infractions_per_km": {t: n / per_km for t, n in counts.items()},
+            "infractions_per_km": {t: n / completed_km for t, n in counts.items()},
             "log": [i.to_dict() for i in self.infractions],
         }
 

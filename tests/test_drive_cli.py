@@ -56,8 +56,8 @@ def test_gym_make_and_json(tmp_path):
 
 def test_repeats_and_the_per_km_rule_of_every_route(tmp_path, capsys):
     """Each route driven twice: repeat 0 in the seed's own traffic (the drive of one repeat), repeat
-    1 in another's; every per-km rate is count / completed route km (RC x length, at least 1 m)
-    and the aggregate is the routes' mean."""
+    1 in another's; every per-km rate is count / route progress km (at least 1 m), and the
+    aggregate is the routes' mean."""
     once, twice = tmp_path / "once.json", tmp_path / "twice.json"
     common = ["--agent", "lane_keeper", "--town", "Town05", "--routes", "0,1", "--profile", "ci", "--seed", "3"]
     assert drive.main([*common, "--json", str(once)]) == 0
@@ -72,7 +72,8 @@ def test_repeats_and_the_per_km_rule_of_every_route(tmp_path, capsys):
     assert routes[2]["reward"] != routes[0]["reward"] and routes[2]["seed"] == 3  # other traffic, same seed's record
     counted = 0
     for r in routes:
-        completed_km = max(0.001, r["route_completion"] / 100 * r["route_length"] / 1000)
+        completed_km = max(0.001, r["route_progress"] / 1000)
+        assert r["route_progress"] <= r["route_length"] * max(r["route_completion"], 1e-9) / 100 + 1e-6
         for kind, n in r["infractions"].items():
             assert r["infractions_per_km"][kind] == pytest.approx(n / completed_km)
             counted += n
@@ -80,4 +81,4 @@ def test_repeats_and_the_per_km_rule_of_every_route(tmp_path, capsys):
     agg = both["aggregate"]
     for kind in agg["infractions_per_km"]:
         assert agg["infractions_per_km"][kind] == pytest.approx(sum(r["infractions_per_km"][kind] for r in routes) / 4)
-    assert "completed route km" in agg["per_km_convention"]
+    assert "route progress km" in agg["per_km_convention"]

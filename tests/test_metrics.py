@@ -12,7 +12,6 @@ from benchmark.metrics import (
     PENALTY,
     PER_KM_FLOOR,
     V_MAX,
-    CollisionFilter,
     Infraction,
     RouteMetrics,
     TerminationMonitor,
@@ -78,11 +77,11 @@ def test_driving_score_product_on_hand_log() -> None:
     assert driving_score(0.8, ip) == pytest.approx(0.8 * 0.6 * 0.6 * 0.7)
 
 
-def test_outside_lane_factor_and_clip() -> None:
+def test_outside_lane_factor_is_not_clipped() -> None:
     red = [Infraction("red_light", 0.0, (0.0, 0.0))]
     assert infraction_penalty(red, 0.25) == pytest.approx(0.7 * 0.75)
-    assert infraction_penalty([], 1.7) == 0.0
-    assert infraction_penalty([], -0.3) == 1.0
+    assert infraction_penalty([], 1.7) == pytest.approx(-0.7)  # carla_gym's score_penalty
+    assert driving_score(1.0, -0.7) == 0.0  # its score_composed: max(RC x IP, 0)
 
 
 def test_penalty_reads_json_log() -> None:
@@ -227,10 +226,11 @@ def test_desired_speed_without_hazard_is_v_max() -> None:
     assert desired_speed(None, None, None) == V_MAX == 6.0
 
 
-def test_desired_speed_vehicle_and_cutoff() -> None:
+def test_desired_speed_vehicle() -> None:
+    """The 9.5 m range is the hazard finder's (benchmark.sim.hazards); the ramp is the formula's."""
     assert desired_speed(9.0, None, None) == pytest.approx(6.0 * 1.0 / 5.0)
     assert desired_speed(9.5, None, None) == pytest.approx(6.0 * 1.5 / 5.0)
-    assert desired_speed(9.6, None, None) == V_MAX  # beyond 9.5 m: no hazard
+    assert desired_speed(13.0, None, None) == V_MAX
     assert desired_speed(7.0, None, None) == 0.0
 
 
@@ -262,104 +262,18 @@ def test_step_reward_small_steer_change_and_wrap() -> None:
     assert terms["total"] == pytest.approx(0.9)
 
 
-# --- termination --------------------------------------------------------------
-
-
-def test_route_completed_needs_progress_and_end_distance() -> None:
-    monitor = TerminationMonitor(route_length=100.0, timeout=60.0)
-    assert monitor.update(1.0, 5.0, 99.0, 0.5, 10.5, 1.0) is None
-    assert monitor.update(2.0, 5.0, 98.9, 0.5, 5.0, 1.0) is None
-    assert monitor.update(3.0, 5.0, 99.0, 0.5, 10.0, 1.0) == "route_completed"
-
-
-def test_route_deviation() -> None:
-    monitor = TerminationMonitor(100.0, 60.0)
-    assert monitor.update(1.0, 5.0, 10.0, 30.0, 90.0, 1.0) is None
-    assert monitor.update(2.0, 5.0, 10.0, 30.1, 90.0, 1.0) == "route_deviation"
-
-
-def test_cumulative_route_deviation() -> None:
-    """A car circling 20 m from its route never crosses the 30 m rule, but after more than 30 % of
-    the route's 100 m driven beyond 15 m from it the route ends."""
-    monitor = TerminationMonitor(100.0, 1000.0)
-    for i in range(6):  # 30 m driven at 20 m: not more than 30 %
-        assert monitor.update(float(i), 5.0, 10.0, 20.0, 90.0, 5.0) is None
-    assert monitor.update(6.0, 5.0, 10.0, 14.0, 90.0, 5.0) is None  # within 15 m: does not count
-    assert monitor.update(7.0, 5.0, 10.0, 20.0, 90.0, 5.0) == "route_deviation"
-
-
-def test_agent_blocked_after_90_s_from_first_slow_tick() -> None:
-    monitor = TerminationMonitor(100.0, 1000.0)
-    assert monitor.update(10.0, 0.05, 10.0, 0.0, 90.0, 1.0) is None
-    assert monitor.update(99.9, 0.0, 10.0, 0.0, 90.0, 1.0) is None
-    assert monitor.update(100.0, 0.0, 10.0, 0.0, 90.0, 1.0) == "agent_blocked"
-
-
-def test_agent_blocked_resets_on_moving_tick() -> None:
-    monitor = TerminationMonitor(100.0, 1000.0)
-    monitor.update(0.0, 0.0, 10.0, 0.0, 90.0, 1.0)
-    assert monitor.update(50.0, 0.1, 10.0, 0.0, 90.0, 1.0) is None  # 0.1 m/s is moving
-    assert monitor.update(60.0, 0.0, 10.0, 0.0, 90.0, 1.0) is None
-    assert monitor.update(149.0, 0.0, 10.0, 0.0, 90.0, 1.0) is None
-    assert monitor.update(150.0, 0.0, 10.0, 0.0, 90.0, 1.0) == "agent_blocked"
-
-
-def test_timeout() -> None:
-    monitor = TerminationMonitor(100.0, 60.0)
-    assert monitor.update(59.9, 5.0, 10.0, 0.0, 90.0, 1.0) is None
-    assert monitor.update(60.0, 5.0, 10.0, 0.0, 90.0, 1.0) == "timeout"
+# --- termination (the rules one by one: tests/test_carla_gym_rules.py) -------------------------
 
 
 def test_termination_order() -> None:
-    monitor = TerminationMonitor(100.0, 60.0)
-    monitor.update(0.0, 0.0, 0.0, 0.0, 100.0, 1.0)
-    # Everything true at once: completion wins, then deviation, then blocked, then timeout.
-    assert monitor.update(95.0, 0.0, 100.0, 31.0, 0.0, 1.0) == "route_completed"
-    assert monitor.update(96.0, 0.0, 50.0, 31.0, 50.0, 1.0) == "route_deviation"
-    assert monitor.update(97.0, 0.0, 50.0, 0.0, 50.0, 1.0) == "agent_blocked"
-    assert monitor.update(98.0, 5.0, 50.0, 0.0, 50.0, 1.0) == "timeout"
-
-
-# --- collision de-duplication -------------------------------------------------
-
-
-def test_same_actor_ignored_for_5_s() -> None:
-    collisions = CollisionFilter()
-    assert collisions.register(7, (0.0, 0.0), 0.0, (0.0, 0.0))
-    for t, x in ((1.0, 10.0), (5.0, 20.0)):  # far from the first location, same actor
-        collisions.update((x, 0.0))
-        assert not collisions.register(7, (x, 0.0), t, (x, 0.0))
-    assert collisions.register(8, (30.0, 0.0), 5.0, (30.0, 0.0))  # another actor counts
-    assert collisions.register(7, (40.0, 0.0), 5.5, (40.0, 0.0))  # 7 is no longer the last
-
-
-def test_same_actor_forgotten_after_5_s() -> None:
-    collisions = CollisionFilter()
-    assert collisions.register(7, (0.0, 0.0), 0.0, (0.0, 0.0))
-    collisions.update((20.0, 0.0))
-    assert collisions.register(7, (20.0, 0.0), 5.1, (20.0, 0.0))
-
-
-def test_area_rule_and_forgetting_after_moving_away() -> None:
-    collisions = CollisionFilter()
-    assert collisions.register(None, (1.0, 0.0), 0.0, (0.0, 0.0))
-    # Static objects never arm the same-actor rule, but the 3 m area still holds.
-    assert not collisions.register(None, (3.0, 0.0), 10.0, (2.5, 0.0))
-    assert not collisions.register(9, (3.0, 0.0), 10.0, (0.0, 3.0))
-    collisions.update((4.0, 0.0))  # 4 m away: the spot is kept until 5 m (MAX_AREA_OF_COLLISION)
-    assert collisions.locations == [(0.0, 0.0)]
-    assert not collisions.register(9, (1.0, 0.0), 11.0, (2.0, 0.0))  # back within 3 m of it: the same collision
-    collisions.update((5.1, 0.0))  # left the area: location forgotten
-    assert collisions.locations == []
-    assert collisions.register(9, (1.0, 0.0), 12.0, (0.0, 0.0))  # back at the same spot, counts again
-
-
-def test_register_forgets_before_deciding() -> None:
-    collisions = CollisionFilter()
-    assert collisions.register(1, (0.0, 0.0), 0.0, (0.0, 0.0))
-    # No update() between the two: register itself drops the far location first.
-    assert collisions.register(2, (6.0, 0.0), 0.5, (6.0, 0.0))
-    assert collisions.locations == [(6.0, 0.0)]
+    monitor = TerminationMonitor(100.0)
+    monitor.update(0.0, 0.0, 0.0, 0.0, 100.0)
+    # Everything true at once: completion wins, then blocked, then deviation, then the guard.
+    assert monitor.update(95.0, 0.0, 100.0, 31.0, 0.0) == "route_completed"
+    assert monitor.update(96.0, 0.0, 50.0, 31.0, 50.0) == "agent_blocked"
+    assert monitor.update(97.0, 5.0, 50.0, 31.0, 50.0) == "route_deviation"
+    monitor = TerminationMonitor(100.0)
+    assert monitor.update(monitor.guard + 1.0, 5.0, 50.0, 0.0, 50.0) == "timeout"
 
 
 def test_collision_sides_split_rear_endings_from_being_hit():

@@ -13,6 +13,8 @@ import gymnasium as gym
 import numpy as np
 
 from benchmark import metrics
+from benchmark.sim import hazards
+from benchmark.sim.criteria import LaneCriterion
 from benchmark.sim.expert import from_action
 from benchmark.sim.road_map import RoadMap, build_road_map
 from benchmark.sim.routes import RoutePlan, plan_route, random_route
@@ -84,8 +86,8 @@ class UrbanDrivingEnv(gym.Env):
         self.world = World(self.road_map, self.plan, self.config, 0 if seed is None else int(seed), self.weather)
         self.metrics = metrics.RouteMetrics(self.plan.length)
         self.collisions = metrics.CollisionFilter()
-        self.timeout = 60.0 + self.plan.length / 1.5
-        self.termination = metrics.TerminationMonitor(self.plan.length, self.timeout)
+        self.termination = metrics.TerminationMonitor(self.plan.length)
+        self.lanes = LaneCriterion(self.road_map, self.world.ego.position)
         self.progress = 0.0
         self.previous_steer = 0.0
         self.done_reason: str | None = None
@@ -99,25 +101,15 @@ class UrbanDrivingEnv(gym.Env):
         ego = w.ego
         s, dist = self.plan.reference.project(ego.position, self.progress - 10.0, self.progress + 30.0)
         self.progress = max(self.progress, s)
-        logged = []
-        self.collisions.update(tuple(ego.position), w.time)
-        for e in events:
-            if e.type.startswith("collision") and not self.collisions.register(e.actor, e.position, e.time,
-                                                                              tuple(ego.position)):
-                continue
-            inf = metrics.Infraction(e.type, e.time, (float(e.position[0]), float(e.position[1])), e.actor,
-                                     float(ego.speed), e.bearing)
-            self.metrics.add(inf)
-            logged.append(inf.to_dict())
-        outside = not self.road_map.in_lane(ego.position, ego.heading)
+        logged = [self._log(e) for e in self._counted(events)]
+        outside, wrong = self.lanes.tick(ego.position, ego.heading)
         terms = self.reward_terms(float(np.asarray(action)[1]))
         travelled = float(np.linalg.norm(ego.position - before))
-        self.metrics.tick(w.time, tuple(ego.position), travelled, self.progress, outside, terms["total"])
+        self.metrics.tick(w.time, tuple(ego.position), travelled, self.progress, outside, terms["total"], wrong)
         end = self.plan.reference.position(self.plan.length, 0)
-        reason = self.termination.update(w.time, ego.speed, self.progress, dist, float(np.linalg.norm(ego.position - end)),
-                                         travelled)
+        reason = self.termination.update(w.time, ego.speed, self.progress, dist, float(np.linalg.norm(ego.position - end)))
         info = {"events": logged, "reward_terms": terms, "progress": self.progress, "outside_lane": outside,
-                "npc_collisions": w.npc_collisions}
+                "wrong_lane": wrong, "npc_collisions": w.npc_collisions}
         if reason is not None:
             if reason in ("route_deviation", "agent_blocked"):
                 inf = metrics.Infraction(reason, w.time, (float(ego.position[0]), float(ego.position[1])))
@@ -125,6 +117,29 @@ class UrbanDrivingEnv(gym.Env):
             self.done_reason = reason
             info["route"] = self.result()
         return self.observe(), terms["total"], reason == "route_completed", reason not in (None, "route_completed"), info
+
+    def _counted(self, events: list) -> list:
+        """The step's events that count: every red light and stop sign; of the collisions, at most
+        one a physics step, de-duplicated by metrics.CollisionFilter (contacts first, then the
+        memory's pruning at the ego's position of that step, as carla_gym's sensor and tick)."""
+        counted, times = [], sorted({e.time for e in events if e.type.startswith("collision")})
+        for e in events:
+            if not e.type.startswith("collision"):
+                counted.append(e)
+        for t in times:
+            contacts = [e for e in events if e.type.startswith("collision") and e.time == t]
+            for e in contacts:
+                self.collisions.register(e.actor, e.position, e)
+            hit = self.collisions.tick(contacts[0].position)
+            counted += [hit] if hit is not None else []
+        self.collisions.tick(tuple(self.world.ego.position))
+        return sorted(counted, key=lambda e: e.time)
+
+    def _log(self, e) -> dict:
+        inf = metrics.Infraction(e.type, e.time, (float(e.position[0]), float(e.position[1])), e.actor,
+                                 float(self.world.ego.speed), e.bearing)
+        self.metrics.add(inf)
+        return inf.to_dict()
 
     def result(self) -> dict:
         out = self.metrics.result(self.done_reason or "running")
@@ -134,21 +149,21 @@ class UrbanDrivingEnv(gym.Env):
 
     # ---------------------------------------------------------------- reward and observation
     def reward_terms(self, steer: float) -> dict[str, float]:
-        """Roach's reward: desired speed from hazards ahead, offset and heading error to the lane."""
+        """Roach's reward: desired speed from the hazards (benchmark.sim.hazards), offset and heading
+        error to the lane."""
         w, ego = self.world, self.world.ego
-        driver = w.driver
-        pts, dist, head = driver.path_samples(ego)
-        gap, _, kind = driver.nearest_obstacle(ego, w, pts, dist, head)
         lane = self.road_map.lanes[ego.path[ego.k]]
-        desired = metrics.desired_speed(gap if kind == "vehicle" else None, gap if kind == "pedestrian" else None,
-                                        self.light_distance())
+        stops = [d for d in (hazards.light_distance(w), hazards.stop_distance(w)) if d is not None]
+        desired = metrics.desired_speed(hazards.vehicle_distance(w), hazards.pedestrian_distance(w),
+                                        min(stops) if stops else None)
         heading_error = ego.heading - lane.heading_at(min(max(ego.s, 0.0), lane.length))
         terms = metrics.step_reward(ego.speed, desired, ego.lateral, heading_error, steer, self.previous_steer)
         self.previous_steer = steer
         return terms
 
     def light_distance(self) -> float | None:
-        """Distance from the ego's front to the next stop line with a red/yellow light or stop sign."""
+        """Distance from the ego's front to the next stop line with a red/yellow light or stop sign
+        along its path: the privileged observation's (the reward's is hazards.light_distance)."""
         ego, rm = self.world.ego, self.road_map
         d = -ego.s - ego.LENGTH / 2
         for k in range(ego.k, len(ego.path)):

@@ -91,16 +91,17 @@ class RoadMap:
         """Lanes passing within about one grid cell of `position` (a spatial index, not a scan)."""
         return self.grid.get((int(position[0] // GRID), int(position[1] // GRID)), [])
 
-    def in_lane(self, position: np.ndarray, heading: float) -> bool:
-        """On a driving lane of the right direction (CARLA's outside-route-lanes test, per tick)."""
-        for index in self.lanes_near(position):
+    def nearest_lane(self, position: np.ndarray) -> tuple[LaneIndex, float, float]:
+        """(lane, s, distance) of the nearest centreline point of any driving lane, junction
+        movements included: CARLA's `get_waypoint(location, project_to_road=True)`. The lanes near
+        `position` are searched, every lane where none is."""
+        best: tuple[LaneIndex, float, float] | None = None
+        for index in self.lanes_near(position) or list(self.lanes):
             lane = self.lanes[index]
-            s, r = lane.local_coordinates(position)
-            if -0.5 <= s <= lane.length + 0.5 and abs(r) <= lane.width / 2 + 0.25:
-                d = (lane.heading_at(s) - heading + np.pi) % (2 * np.pi) - np.pi
-                if abs(d) < np.pi / 2:
-                    return True
-        return False
+            s, distance = lane.project(position, 0.0, lane.length)
+            if best is None or distance < best[2]:
+                best = (index, s, distance)
+        return best
 
     def side_lanes(self, index: LaneIndex) -> list[LaneIndex]:
         a, b, i = index

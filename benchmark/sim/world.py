@@ -13,13 +13,15 @@ from typing import NamedTuple
 import numpy as np
 from highway_env import utils
 
+from benchmark.metrics import MAP_ACTOR
 from benchmark.sim import lane_change
+from benchmark.sim.criteria import RunRedLight, RunStopSign
 from benchmark.sim.driver import Driver
 from benchmark.sim.pedestrians import RADIUS as PED_RADIUS
 from benchmark.sim.pedestrians import Crowd
 from benchmark.sim.road_map import LaneIndex, RoadMap
 from benchmark.sim.routes import RoutePlan
-from benchmark.sim.signals import RED, Signals
+from benchmark.sim.signals import Signals
 from benchmark.sim.vehicle import Car
 from benchmark.sim.weather import WEATHERS, Weather
 
@@ -114,7 +116,7 @@ class World:
         self._spawn_points()
         self.npc_collisions = 0
         self.events: list[Event] = []
-        self._stopped_before: set[tuple[str, str]] = set()
+        self.red_lights, self.stop_signs = RunRedLight(self.road_map), RunStopSign(self.road_map)  # carla_gym's criteria, per physics step
         self._build_snapshot()  # also the lane registry and the occupied crosswalks
         self.populate(initial=True)
         self._build_snapshot()
@@ -244,13 +246,12 @@ class World:
                 acceleration, wheel = self.driver.control(car, self)
                 car.apply(car.command_for(acceleration), wheel)
             self.ego.apply(ego_acceleration, ego_steering)
-            front_before = self._ego_front()
             for car in [self.ego] + self.cars:
                 car.step(dt)
             self.crowd.step(dt, self)
             self.ticks += 1
             self.time = self.ticks / self.config.sim_hz
-            self._ego_stop_lines(front_before, self._ego_front())
+            self._ego_rules()
             self._collisions()
             for car in self.cars:
                 if car.remaining() < 80.0:
@@ -262,33 +263,14 @@ class World:
         self._build_snapshot()
         return self.events
 
-    def _ego_front(self) -> np.ndarray:
-        e = self.ego
-        return e.position + e.LENGTH / 2 * np.array([np.cos(e.heading), np.sin(e.heading)])
-
-    def _ego_stop_lines(self, before: np.ndarray, after: np.ndarray) -> None:
-        """Red lights run and stop signs not stopped at: the ego's front crossing a stop line."""
-        for j, arms in self.road_map.arms.items():
-            for nb, arm in arms.items():
-                if arm.stop_line is None:
-                    continue
-                p, q = arm.stop_line
-                if np.abs(after - p).max() > 25.0:
-                    continue
-                key = (j, nb)
-                to_line = float((p - after) @ -arm.u)
-                if arm.stop_sign and 0 <= to_line < 5.0 and self.ego.speed < 0.1:
-                    self._stopped_before.add(key)
-                if not _segments_cross(before, after, p, q):
-                    continue
-                heading = np.array([np.cos(self.ego.heading), np.sin(self.ego.heading)])
-                if heading @ arm.u > 0:
-                    continue  # leaving the junction through the arm, not entering it
-                if arm.signal_group is not None and self.signals.state(j, nb) == RED:
-                    self.events.append(Event("red_light", self.time, tuple(after), None))
-                if arm.stop_sign and key not in self._stopped_before:
-                    self.events.append(Event("stop_sign", self.time, tuple(after), None))
-                self._stopped_before.discard(key)
+    def _ego_rules(self) -> None:
+        """Red lights and stop signs run: carla_gym's criteria tick with CARLA's 10 Hz world, as
+        here, since a tail segment 1.5 m long must not step over a stop line."""
+        position = (float(self.ego.position[0]), float(self.ego.position[1]))
+        if self.red_lights.tick(self) is not None:
+            self.events.append(Event("red_light", self.time, position, None))
+        if self.stop_signs.tick(self) is not None:
+            self.events.append(Event("stop_sign", self.time, position, None))
 
     def _bearing(self, point: np.ndarray) -> float:
         rel = np.asarray(point) - self.ego.position
@@ -321,8 +303,8 @@ class World:
             if np.linalg.norm(o.position - self.ego.position) < 5.0:
                 oc = o.corners()
                 if utils.are_polygons_intersecting(poly(self.ego), np.vstack([oc, oc[:1]]), zero, zero)[0]:
-                    self.events.append(Event("collision_static", self.time, tuple(self.ego.position), o.id,
-                                                 self._bearing(o.position)))
+                    self.events.append(Event("collision_static", self.time, tuple(self.ego.position), MAP_ACTOR,
+                                             self._bearing(o.position)))  # the town's own geometry
         hit_people: set[int] = set()
         for p in self.crowd.people:
             pp = p.position
@@ -344,10 +326,3 @@ class World:
             self.cars = [c for c in self.cars if c.id not in removed]
         if hit_people:
             self.crowd.remove(hit_people)
-
-
-def _segments_cross(a: np.ndarray, b: np.ndarray, c: np.ndarray, d: np.ndarray) -> bool:
-    def orient(p, q, r):
-        return (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
-
-    return orient(a, b, c) * orient(a, b, d) < 0 and orient(c, d, a) * orient(c, d, b) < 0
