@@ -133,6 +133,29 @@ def test_occlusion_by_depth(town05):
             assert rows.max() < np.nonzero(labels == 1)[0].min() + 1
 
 
+def test_depth_and_ground_buffers(env, town05):
+    """`render(..., buffers=...)` leaves the image and label bytes as they are, and gives each
+    pixel's depth along the optical axis: a car's rear face at its distance, the ground at the
+    point where the pixel's ray meets it (z = 0), the sky at inf; and the ground's class only where
+    the ground is seen."""
+    cam = CameraRenderer(town05, SMALL)
+    plain, plain_labels = cam.render(env.world, labels=True)
+    buffers: dict = {}
+    img, labels = cam.render(env.world, labels=True, buffers=buffers)
+    assert img.tobytes() == plain.tobytes() and labels.tobytes() == plain_labels.tobytes()
+    car = NS(position=np.array([55.0, 121.25]), heading=0.0, LENGTH=5.0, WIDTH=2.0, color=(200, 40, 40), id=1)
+    _, labels = cam.render(fake_world([40.0, 121.25], 0.0, cars=[car]), labels=True, buffers=buffers)
+    depth, ground = buffers["depth"], buffers["ground"]
+    assert depth.shape == ground.shape == SMALL.shape
+    rear = 15.0 - 2.5 - SMALL.position[0]  # the rear face's forward distance from the camera
+    assert np.median(depth[labels == 1]) == pytest.approx(rear, abs=0.05)
+    assert (ground[labels == 1] == -1).all() and np.isinf(depth[0]).all() and (ground[0] == -1).all()
+    seen = ground >= 0
+    rays = pixel_rays(SMALL)[seen]
+    height = SMALL.position[2] + rays[:, 2] * depth[seen] / rays[:, 0]
+    np.testing.assert_allclose(height, 0.0, atol=1e-3)
+
+
 def test_ground_raster_classes(town05):
     g = ground_of(road_map_of("Town05"))
     assert g.resolution == pytest.approx(0.1)

@@ -427,11 +427,7 @@ def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fiel
         if "prior" in out:
             kl.append(kl_balancing(out["posterior"], out["prior"], 0.5).item())
         if "bev" in out:
-            pred = out["bev"]["segmentation"][-1].argmax(1).cpu()
-            target = batch["bev"][:, :frames].flatten(0, 1).long().cpu()
-            for c in range(len(CLASSES)):
-                inter[c] += ((pred == c) & (target == c)).sum()
-                union[c] += ((pred == c) | (target == c)).sum()
+            count_bev(out["bev"]["segmentation"][-1], batch["bev"][:, :frames].flatten(0, 1), inter, union)
     model.train()
     # Whether the policy steers at all: a constant steering output scores 0 here however low its L1.
     pred, target = torch.cat(steer, dim=1).numpy()
@@ -440,11 +436,26 @@ def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fiel
               "val_steer_corr": float(np.corrcoef(pred, target)[0, 1]) if both_vary else 0.0}
     if kl:
         result["val_kl"] = float(np.mean(kl))
-    present = union > 0
-    if present.any():
-        iou = inter[present] / union[present]
-        result["val_bev_iou"] = float(iou.mean())
-        # per class: whether the world model keeps what the policy must act on (a light's colour)
-        names = [name for name, kept in zip(CLASSES, present) if kept]
-        result["val_bev_iou_by_class"] = dict(zip(names, iou.tolist()))
+    result.update(bev_iou(inter, union))
     return result
+
+
+def count_bev(logits: torch.Tensor, labels: torch.Tensor, inter: torch.Tensor, union: torch.Tensor) -> None:
+    """Add one batch's per-class intersections and unions (inter, union: (classes,)) of the
+    predicted classes (argmax of logits (N, classes, S, S)) with the labels (N, S, S)."""
+    pred, target = logits.argmax(1).cpu(), labels.long().cpu()
+    for c in range(len(CLASSES)):
+        inter[c] += ((pred == c) & (target == c)).sum()
+        union[c] += ((pred == c) | (target == c)).sum()
+
+
+def bev_iou(inter: torch.Tensor, union: torch.Tensor) -> dict:
+    """val_bev_iou (the mean over the classes present in predictions or labels) and
+    val_bev_iou_by_class, from the counts of `count_bev`; empty where no class is present."""
+    present = union > 0
+    if not present.any():
+        return {}
+    iou = inter[present] / union[present]
+    # per class: whether the world model keeps what the policy must act on (a light's colour)
+    names = [name for name, kept in zip(CLASSES, present) if kept]
+    return {"val_bev_iou": float(iou.mean()), "val_bev_iou_by_class": dict(zip(names, iou.tolist()))}

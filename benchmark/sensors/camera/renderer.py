@@ -103,8 +103,14 @@ class CameraRenderer:
         return self._looks[weather]
 
     # ------------------------------------------------------------ frame
-    def render(self, world, labels: bool = False):
-        """(H, W, 3) uint8 image; with `labels`, also the (H, W) int32 label map (LABEL_* codes)."""
+    def render(self, world, labels: bool = False, buffers: dict | None = None):
+        """(H, W, 3) uint8 image; with `labels`, also the (H, W) int32 label map (LABEL_* codes).
+
+        With `buffers` (a dict, filled in place), also what each pixel sees, for geometry checks
+        (tests/test_lift_geometry.py): "depth" (H, W) float32, its depth along the optical axis
+        (the camera's z, the z_cam of lift-splat's d K^-1 [u, v, 1]; inf for the sky), and
+        "ground" (H, W) int8, the `Ground` class where it sees the ground, -1 where it sees sky
+        or a box. The image and label bytes are the same with or without it."""
         h, w = self.shape
         look, pre = self._weather_arrays(world.weather)
         ex, ey = (float(v) for v in world.ego.position)
@@ -147,6 +153,11 @@ class CameraRenderer:
             bright[offroad] += np.float32(0.35) * (smooth[(((ro >> 2) & 1023) << 10) | ((co >> 2) & 1023)] -
                                                    np.float32(0.5))
         np.multiply(np.take(pre["palette"], cls, axis=1), bright, out=g)
+        if buffers is not None:
+            depth = np.full(h * w, np.inf, np.float32)
+            depth[n:] = self.g_t * self.rays[n:, 0]  # unit ray: its forward part is z_cam per metre
+            ground = np.full(h * w, -1, np.int8)
+            ground[n:] = cls
         boxes = self._boxes(world, c, s, ex, ey, heading)
         if boxes is not None and pre["shadow"] is not None:
             shade = self._shadows(boxes, sun_e)
@@ -167,7 +178,13 @@ class CameraRenderer:
         g += sc * (pre["fog"] * halo[n:])
         # Objects.
         label = np.zeros(h * w, np.int32) if labels else None
-        self._objects(boxes, img, label, look, sun_e, halo)
+        hits = self._objects(boxes, img, label, look, sun_e, halo)
+        if buffers is not None:
+            if hits is not None:
+                pixels, t = hits
+                depth[pixels] = t * self.rays[pixels, 0]
+                ground[pixels] = -1
+            buffers["depth"], buffers["ground"] = depth.reshape(h, w), ground.reshape(h, w)
         # Rain and sensor noise (deterministic from the world's seed and tick).
         ticks = getattr(world, "ticks", None)
         ticks = int(round(getattr(world, "time", 0.0) * 1000)) if ticks is None else int(ticks)
@@ -348,16 +365,17 @@ class CameraRenderer:
         tfar = np.minimum(np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2)), tz2)
         return gi[(tnear <= tfar) & (tfar > 0)]
 
-    def _objects(self, b, img, label, look, sun_e, halo) -> None:
+    def _objects(self, b, img, label, look, sun_e, halo) -> tuple[np.ndarray, np.ndarray] | None:
+        """Draw the boxes' nearest hits; returns (pixel, distance along its unit ray) of each, or None."""
         if b is None:
-            return
+            return None
         cam = self.cam
         bx, by, cy_, sy_ = b["bx"], b["by"], b["cos"], b["sin"]
         hx, hy, z0, z1 = b["hx"], b["hy"], b["z0"], b["z1"]
         reach = np.hypot(hx, hy)
         keep = (bx + reach > cam[0]) & (np.hypot(bx - cam[0], by - cam[1]) < VIEW_DISTANCE + reach)
         if not keep.any():
-            return
+            return None
         sel = np.nonzero(keep)[0]
         bx, by, cy_, sy_, hx, hy, z0, z1 = (v[sel] for v in (bx, by, cy_, sy_, hx, hy, z0, z1))
         # Corners in the camera frame (x right = -y_ego, y down = -z_ego, z forward = x_ego).
@@ -365,7 +383,7 @@ class CameraRenderer:
         X, Y, Z = -(py - cam[1]), -(pz - cam[2]), px - cam[0]  # (m, 8)
         c0, c1, r0, r1, ok = self._screen_bounds(X, Y, Z, BOX_EDGES)
         if not ok.any():
-            return
+            return None
         obj, pix = self._windows(c0, c1, r0, r1, ok)
         near = NEAR
         # Slab test in each box's frame.
@@ -392,7 +410,7 @@ class CameraRenderer:
         tfar = np.minimum(np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2)), np.maximum(tz1, tz2))
         hit = (tnear <= tfar) & (tnear > near)
         if not hit.any():
-            return
+            return None
         hi = np.nonzero(hit)[0]
         t = tnear[hi]
         p = pix[hi]
@@ -429,6 +447,7 @@ class CameraRenderer:
         img[:, p] = (colour * (1 - fog) + haze * fog).T
         if label is not None:
             label[p] = b["label"][sel][o]
+        return p, t
 
     def _texture(self, kind, extra, axis, sgn, lx, ly, lz, hx, hy, base, emit, look, light) -> None:
         """Windows, lights, wheels on cars; clothes on pedestrians; lamps on light heads; stripes."""

@@ -1,0 +1,197 @@
+"""python -m benchmark.diagnostics.perception [--profile small] [--steps N] [--threads 1] [--seed 0] [--data DIR]
+[--json F] [OVERRIDE ...]: how much of the BEV labels MILE's camera path can learn on its own.
+
+MILE small decodes a BEV whose vehicles and lights hardly match the labels, and its depth head
+stays near uniform. This trains the camera-to-BEV path alone, with no RSSM, no policy, no route
+and no speed: the image encoder, lift-splat, the BEV ResNet and the BEV decoder exactly as `Mile`
+builds them at the profile (the single-frame model, `recurrent=false`, with the route and speed
+channels of the BEV ResNet's input zeroed), on MILE's top-k class-weighted segmentation loss, with
+the training loop's optimiser, schedule, batch (batch_size x sequence_length frames), precision
+and kernels, on the profile's expert data. It prints the held-out BEV IoU per class (the training
+log's `val_bev_iou_by_class`) and the depth head's mean entropy as a fraction of log D. IoUs near
+MILE's own say that the camera path, not the world model or the policy, loses the scene. Hydra
+overrides screen a candidate the same way (`+model.lift.ground_prior=true`); one that changes the
+data set collects it anew under --data.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
+
+import torch  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from benchmark import kernels  # noqa: E402
+from benchmark.cli import add_profile  # noqa: E402
+from benchmark.config import ConfigError, build, compose  # noqa: E402
+from benchmark.data.collection import collect  # noqa: E402
+from benchmark.data.dataset import SequenceDataset, ShardError  # noqa: E402
+from benchmark.models.losses import bev_losses  # noqa: E402
+from benchmark.models.registry import build_model  # noqa: E402
+from benchmark.profiles import PROFILE_NAMES, profile_from  # noqa: E402
+from benchmark.sensors.bev import CLASSES  # noqa: E402
+from benchmark.train.loop import (TrainConfig, autocast, batch_indices, bev_iou, check_phases, collate,  # noqa: E402
+                                  count_bev, one_cycle, optimizer_for, resolve_precision, seed_everything,
+                                  split_shards)
+
+FIELDS = ("image", "bev", "centre", "offset")
+# The single-frame MILE with the camera as its only input: the BEV ResNet still has its route and
+# speed channels, fed zeros (route_to_encoder=false, speed_input=false).
+CAMERA_ONLY = ("model=mile", "model.recurrent=false", "++model.route_to_encoder=false", "++model.speed_input=false")
+
+
+def bev_logits(model, image: torch.Tensor) -> dict[str, list[torch.Tensor]]:
+    """image (N, 3, H, W) uint8 -> the BEV decoder's outputs, through MILE's own `embed` and
+    `heads` with a blank route map and zero speed."""
+    n, r = image.shape[0], model.route_size
+    latent, route = model.embed(image, image.new_zeros(n, r, r), torch.zeros(n, 1, device=image.device))
+    return model.heads(latent, route)["bev"]
+
+
+def segmentation_loss(model, outputs: dict, items: dict[str, torch.Tensor]) -> torch.Tensor:
+    """MILE's BEV segmentation term (benchmark.models.losses.bev_losses) times its weight."""
+    cfg = model.cfg.losses
+    seg = bev_losses(outputs, items["bev"].flatten(0, 1).long(), items["centre"].flatten(0, 1).float() / 255.0,
+                     items["offset"].flatten(0, 1).float(), cfg)["segmentation"]
+    return cfg.segmentation * seg
+
+
+def frames(root: Path, shards: list[str]) -> SequenceDataset:
+    """Every frame of `shards`, one item each (windows of one frame)."""
+    return SequenceDataset(root, 1, fields=FIELDS, shards=shards)
+
+
+def train_probe(model, tcfg: TrainConfig, data: SequenceDataset, steps: int, seed: int, precision: str,
+                device: torch.device, quiet: bool = False) -> list[float]:
+    """`steps` steps of batch_size x sequence_length frames; returns the loss of each step."""
+    optimizer = optimizer_for(model, tcfg)
+    scheduler = one_cycle(optimizer, tcfg, [steps], 0)
+    pool, batch = list(range(len(data))), tcfg.batch_size * tcfg.sequence_length
+    losses = []
+    model.train()
+    for step in tqdm(range(steps), desc="perception", unit="it", disable=quiet):
+        items = collate([data[i] for i in batch_indices(pool, batch, step, seed)], device)
+        with autocast(device, precision):
+            loss = segmentation_loss(model, bev_logits(model, items["image"].flatten(0, 1)), items)
+        optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), tcfg.grad_clip)
+        optimizer.step()
+        scheduler.step()
+        losses.append(float(loss.detach()))
+    return losses
+
+
+@torch.no_grad()
+def held_out(model, data: SequenceDataset, precision: str, device: torch.device) -> dict:
+    """BEV IoU per class over every held-out frame (as the training log's) and the depth
+    distribution's mean entropy over its maximum, log D."""
+    model.eval()
+    inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
+    depth: list[torch.Tensor] = []  # the image encoder's depth probabilities (N, D, h, w) of each batch
+    hook = model.encoder.image.register_forward_hook(lambda module, args, out: depth.append(out[1].float()))
+    entropy, pixels = 0.0, 0
+    try:
+        for start in range(0, len(data), 32):
+            items = collate([data[i] for i in range(start, min(start + 32, len(data)))], device)
+            with autocast(device, precision):
+                outputs = bev_logits(model, items["image"].flatten(0, 1))
+            count_bev(outputs["segmentation"][-1].float(), items["bev"].flatten(0, 1), inter, union)
+            p = depth.pop()
+            entropy += float(-(p * p.clamp_min(1e-12).log()).sum(1).sum())
+            pixels += p.shape[0] * p.shape[2] * p.shape[3]
+            bins = p.shape[1]
+    finally:
+        hook.remove()
+    iou = bev_iou(inter, union)
+    return {"iou": iou.get("val_bev_iou_by_class", {}), "mean_iou": iou.get("val_bev_iou", math.nan),
+            "depth_entropy_fraction": entropy / pixels / math.log(bins)}
+
+
+def probe(profile: str, steps: int, seed: int, data_root: Path, threads: int = 1,
+          overrides: tuple[str, ...] = (), quiet: bool = False) -> dict:
+    """Collect (where missing) the profile's expert data under `data_root`, train the camera path
+    on its training shards and score it on the held-out ones (benchmark.train's split);
+    `overrides`: more hydra overrides (a smaller data set in tests)."""
+    cfg = compose([f"profile={profile}", *CAMERA_ONLY, *overrides])
+    prof, tcfg = profile_from(cfg), replace(build(TrainConfig, cfg.train, "train"), steps=steps)
+    check_phases([steps], tcfg)  # a warm-up of exactly one step cannot be scheduled
+    kernels.use(prof.kernels)  # before the first tensor operation
+    torch.set_num_threads(threads)
+    device = torch.device("cpu")
+    seed_everything(seed)
+    model = kernels.training_layout(prof.kernels, build_model(cfg.model, prof.sensors).to(device))
+    root = collect(prof.data, data_root, quiet=True)
+    train_shards, val_shards = split_shards(root)
+    if not val_shards:
+        raise ShardError(f"{root} has one shard: nothing to hold out")
+    train, val = frames(root, train_shards), frames(root, val_shards)
+    precision = resolve_precision(tcfg.precision, device)
+    start = time.perf_counter()
+    losses = train_probe(model, tcfg, train, steps, seed, precision, device, quiet)
+    seconds = time.perf_counter() - start
+    tail = max(1, min(50, steps // 5))  # the loss averaged over the first and the last steps
+    return {"profile": profile, "overrides": list(overrides), "steps": steps, "seed": seed, "threads": torch.get_num_threads(),
+            "precision": precision, "cpu": kernels.cpu_name(), "train_frames": len(train), "held_out_frames": len(val),
+            "frames_per_step": tcfg.batch_size * tcfg.sequence_length, "train_seconds": round(seconds, 1),
+            "loss_first": sum(losses[:tail]) / tail, "loss_last": sum(losses[-tail:]) / tail,
+            **held_out(model, val, precision, device)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m benchmark.diagnostics.perception", description=__doc__.split("\n\n")[0])
+    add_profile(ap)
+    ap.add_argument("--steps", type=int, default=None, help="training steps (default: the profile's train.steps)")
+    ap.add_argument("--threads", type=int, default=1, help="torch intra-op threads (default 1)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--data", type=Path, default=Path(os.environ.get("MILE_BENCH_CACHE", ".cache")) / "data",
+                    help="data folder, as benchmark.collect's --out (default $MILE_BENCH_CACHE/data, else .cache/data)")
+    ap.add_argument("--json", type=Path, help="also write the result to this file")
+    ap.add_argument("overrides", nargs="*", help="hydra overrides of the model or data, e.g. +model.lift.ground_prior=true")
+    args = ap.parse_args(argv)
+    problem = (f"--profile {args.profile}: one of {', '.join(PROFILE_NAMES)}" if args.profile not in PROFILE_NAMES else
+               f"--steps {args.steps}: at least 2" if args.steps is not None and args.steps < 2 else
+               f"--threads {args.threads}: at least 1" if args.threads < 1 else
+               f"--data {args.data}: a file, not a folder" if args.data.exists() and not args.data.is_dir() else None)
+    if problem:
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
+    try:
+        cfg = compose([f"profile={args.profile}", *args.overrides])
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if profile_from(cfg).kernels == "portable" and args.threads != 1:
+        print(f"error: --threads {args.threads}: the {args.profile} profile's portable kernels compute on one thread",
+              file=sys.stderr)
+        return 2
+    steps = args.steps or int(cfg.train.steps)
+    try:
+        result = probe(args.profile, steps, args.seed, args.data, args.threads, tuple(args.overrides))
+    except (ConfigError, ShardError) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"{result['profile']}: {result['steps']} steps of {result['frames_per_step']} frames on "
+          f"{result['train_frames']} training frames, {result['threads']} thread(s), {result['precision']}, "
+          f"{result['train_seconds']:.0f} s ({result['cpu']})")
+    print(f"segmentation loss {result['loss_first']:.4f} (first steps) -> {result['loss_last']:.4f} (last steps)")
+    print(f"held-out BEV IoU on {result['held_out_frames']} frames (mean {result['mean_iou']:.3f}):")
+    for name, value in result["iou"].items():
+        print(f"  {name:<14} {value:.3f}")
+    print(f"depth entropy {result['depth_entropy_fraction']:.1%} of the maximum (log D)")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
