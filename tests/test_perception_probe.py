@@ -1,6 +1,6 @@
 """The perception-only probe (benchmark.diagnostics.perception) on a tiny ci data set: it trains
 MILE's camera path, lowers its segmentation loss and reports IoUs in [0, 1] and the depth head's
-entropy; bad input exits 2 with one line."""
+entropy (and with the depth loss, the depth head's scores); bad input exits 2 with one line."""
 
 from __future__ import annotations
 
@@ -25,6 +25,17 @@ def test_the_probe_trains_the_camera_path_and_scores_it(tmp_path):
     json.dumps(result)  # what --json writes
 
 
+def test_the_probe_trains_and_scores_the_depth_head_with_the_depth_loss(tmp_path):
+    """With the depth field and loss on, the depth term is in the training loss and the probe
+    scores the depth head on the held-out frames' true depths."""
+    result = perception.probe("ci", 30, 0, tmp_path / "data", quiet=True,
+                              overrides=(*TINY, "+data.depth=true", "+model.losses.depth=1.0"))
+    assert result["depth_weight"] == 1.0 and result["loss_last"] < result["loss_first"]
+    assert result["loss_first"] > 1.0  # the depth term's cross-entropy, about log 37 at the start, is in it
+    assert 0.0 < result["depth_loss"] < 4.0 and 0.0 <= result["depth_within_1_bin"] <= 1.0
+    assert 0.0 < result["depth_entropy_fraction"] < 1.0
+
+
 def test_the_probe_is_mile_s_camera_path_without_its_world_model():
     """The single-frame MILE with a blank route and speed: its decoder reads the embedding of the
     image alone."""
@@ -41,7 +52,8 @@ def test_the_probe_is_mile_s_camera_path_without_its_world_model():
 @pytest.mark.parametrize("argv, says", [(["--profile", "nope"], "--profile nope"), (["--steps", "1"], "--steps 1"),
                                         (["--profile", "ci", "--threads", "2"], "portable kernels"),
                                         (["--profile", "ci", "--steps", "5"], "warm-up"),
-                                        (["--profile", "ci", "model.nope=1"], "nope")])
+                                        (["--profile", "ci", "model.nope=1"], "nope"),
+                                        (["--profile", "ci", "+model.losses.depth=1"], "add +data.depth=true")])
 def test_bad_input_exits_2_with_one_line(argv, says, capsys, tmp_path):
     assert perception.main([*argv, "--data", str(tmp_path)]) == 2
     err = capsys.readouterr().err

@@ -63,11 +63,23 @@ class DataConfig:
     throttle_noise_peak: float = 0.4  # in normalised acceleration units (x 6 m/s^2)
     expert_stop_headway: float | None = None  # the expert's IDM towards stop lines (DriverParams.stop_headway)
     expert_stop_braking: float | None = None
+    # Off the paper: each frame's camera depth per feature pixel, the `depth` field (float16
+    # (H/8, W/8), benchmark.sensors.suite.block_depth), the target of lift-splat's optional depth
+    # loss (model.losses.depth). The other fields' bytes are the same with it; a data set without
+    # it keeps the digest it had before the key existed (`keyed`).
+    depth: bool = False
     world: WorldConfig = field(default_factory=WorldConfig)
     sensors: SensorConfig = field(default_factory=SensorConfig)
 
+    def keyed(self) -> dict:
+        """The fields that name the data set: every field, `depth` only where it is on."""
+        fields = asdict(self)
+        if not self.depth:
+            del fields["depth"]
+        return fields
+
     def digest(self) -> str:
-        return hashlib.sha256(json.dumps(asdict(self), sort_keys=True, default=str).encode()).hexdigest()[:12]
+        return hashlib.sha256(json.dumps(self.keyed(), sort_keys=True, default=str).encode()).hexdigest()[:12]
 
 
 def episode_settings(cfg: DataConfig, index: int) -> tuple[str, str, int]:
@@ -113,7 +125,8 @@ class _Episode:
         self.index = index
         self.town, self.weather, self.seed = episode_settings(cfg, index)
         self.env = make_urban_env(town=self.town, weather=self.weather, route="random", seed=self.seed,
-                                  world=cfg.world, sensors=cfg.sensors, route_length=cfg.route_length)
+                                  world=cfg.world, sensors=cfg.sensors, route_length=cfg.route_length,
+                                  depth=cfg.depth)
         self.obs, _ = self.env.reset(seed=self.seed)
         self.expert = Expert(replace(EXPERT_PARAMS, stop_headway=cfg.expert_stop_headway,
                                      stop_braking=cfg.expert_stop_braking))
@@ -257,7 +270,7 @@ def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: boo
                     make_driver: DriverFactory | None, slots: int) -> Path:
     for stale in root.glob(".tmp-*"):
         shutil.rmtree(stale, ignore_errors=True)  # left by a killed run
-    _write_json(root / "config.json", {"digest": cfg.digest(), "config": asdict(cfg)})
+    _write_json(root / "config.json", {"digest": cfg.digest(), "config": cfg.keyed()})
     done = done_entries(root)
     todo = [i for i in range(cfg.episodes) if i not in done]
     if not todo:

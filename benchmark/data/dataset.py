@@ -21,6 +21,9 @@ from benchmark.metrics import BLOCKED_SPEED
 # collection perturbed the command, or a learned agent drove (on-policy rounds).
 FIELDS = ("image", "route_map", "speed", "action", "executed", "bev", "centre", "offset", "lidar")
 PREVIOUS_ACTION = "previous_action"  # derived: the action executed at the frame before (zeros at an episode's start)
+# Collected only where the data config asks: the camera's depth per feature pixel, float16 (T, H/8, W/8)
+# (data.depth, benchmark.sensors.suite.block_depth), loaded by the models and probes that list it.
+DEPTH = "depth"
 
 
 class ShardError(RuntimeError):
@@ -30,6 +33,9 @@ class ShardError(RuntimeError):
 def load_shard(path: Path, fields: tuple[str, ...]) -> dict[str, np.ndarray]:
     """Memory-map a shard's arrays; all must have the episode's frame count."""
     missing = [f for f in fields if not (path / f"{f}.npy").exists()]
+    if missing == [DEPTH]:
+        raise ShardError(f"shard {path} lacks depth: its data set was collected without data.depth=true "
+                         "(+data.depth=true collects one with it)")
     if missing:
         raise ShardError(f"shard {path} lacks {', '.join(missing)}; delete it and rerun the collection")
     try:

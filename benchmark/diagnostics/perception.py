@@ -11,7 +11,10 @@ and kernels, on the profile's expert data. It prints the held-out BEV IoU per cl
 log's `val_bev_iou_by_class`) and the depth head's mean entropy as a fraction of log D. IoUs near
 MILE's own say that the camera path, not the world model or the policy, loses the scene. Hydra
 overrides screen a candidate the same way (`+model.lift.ground_prior=true`); one that changes the
-data set collects it anew under --data.
+data set collects it anew under --data. With `+data.depth=true` the data set holds the camera's
+depth per feature pixel, and the probe also scores the depth head on it (held-out cross-entropy,
+and the share of in-range feature pixels whose most likely bin is within one bin of the true one);
+`+model.losses.depth=W` adds the depth loss times W to the training loss (it needs the field).
 """
 
 from __future__ import annotations
@@ -34,40 +37,46 @@ from benchmark import kernels  # noqa: E402
 from benchmark.cli import add_profile  # noqa: E402
 from benchmark.config import ConfigError, build, compose  # noqa: E402
 from benchmark.data.collection import collect  # noqa: E402
-from benchmark.data.dataset import SequenceDataset, ShardError  # noqa: E402
-from benchmark.models.losses import bev_losses  # noqa: E402
+from benchmark.data.dataset import DEPTH, SequenceDataset, ShardError  # noqa: E402
+from benchmark.models.lift_splat import depth_bin  # noqa: E402
+from benchmark.models.losses import bev_losses, depth_loss  # noqa: E402
 from benchmark.models.registry import build_model  # noqa: E402
 from benchmark.profiles import PROFILE_NAMES, profile_from  # noqa: E402
 from benchmark.sensors.bev import CLASSES  # noqa: E402
-from benchmark.train.loop import (TrainConfig, autocast, batch_indices, bev_iou, check_phases, collate,  # noqa: E402
-                                  count_bev, one_cycle, optimizer_for, resolve_precision, seed_everything,
-                                  split_shards)
+from benchmark.train.loop import (TrainConfig, autocast, batch_indices, bev_iou, check_depth_data,  # noqa: E402
+                                  check_phases, collate, count_bev, one_cycle, optimizer_for, resolve_precision,
+                                  seed_everything, split_shards)
 
-FIELDS = ("image", "bev", "centre", "offset")
+FIELDS = ("image", "bev", "centre", "offset")  # and DEPTH where the data set holds it
 # The single-frame MILE with the camera as its only input: the BEV ResNet still has its route and
 # speed channels, fed zeros (route_to_encoder=false, speed_input=false).
 CAMERA_ONLY = ("model=mile", "model.recurrent=false", "++model.route_to_encoder=false", "++model.speed_input=false")
 
 
-def bev_logits(model, image: torch.Tensor) -> dict[str, list[torch.Tensor]]:
+def bev_logits(model, image: torch.Tensor) -> dict:
     """image (N, 3, H, W) uint8 -> the BEV decoder's outputs, through MILE's own `embed` and
-    `heads` with a blank route map and zero speed."""
+    `heads` with a blank route map and zero speed, and the depth head's logits ("depth")."""
     n, r = image.shape[0], model.route_size
-    latent, route = model.embed(image, image.new_zeros(n, r, r), torch.zeros(n, 1, device=image.device))
-    return model.heads(latent, route)["bev"]
+    latent, route, depth = model.embed(image, image.new_zeros(n, r, r), torch.zeros(n, 1, device=image.device),
+                                       with_depth=True)
+    return {**model.heads(latent, route)["bev"], "depth": depth}
 
 
 def segmentation_loss(model, outputs: dict, items: dict[str, torch.Tensor]) -> torch.Tensor:
-    """MILE's BEV segmentation term (benchmark.models.losses.bev_losses) times its weight."""
+    """MILE's BEV segmentation term (benchmark.models.losses.bev_losses) times its weight, plus
+    the depth loss times its weight where `model.losses.depth` is on."""
     cfg = model.cfg.losses
     seg = bev_losses(outputs, items["bev"].flatten(0, 1).long(), items["centre"].flatten(0, 1).float() / 255.0,
                      items["offset"].flatten(0, 1).float(), cfg)["segmentation"]
-    return cfg.segmentation * seg
+    loss = cfg.segmentation * seg
+    if cfg.depth > 0:
+        loss = loss + cfg.depth * depth_loss(outputs["depth"], depth_bin(model.cfg.lift, items[DEPTH].flatten(0, 1)))
+    return loss
 
 
-def frames(root: Path, shards: list[str]) -> SequenceDataset:
+def frames(root: Path, shards: list[str], fields: tuple[str, ...]) -> SequenceDataset:
     """Every frame of `shards`, one item each (windows of one frame)."""
-    return SequenceDataset(root, 1, fields=FIELDS, shards=shards)
+    return SequenceDataset(root, 1, fields=fields, shards=shards)
 
 
 def train_probe(model, tcfg: TrainConfig, data: SequenceDataset, steps: int, seed: int, precision: str,
@@ -93,28 +102,33 @@ def train_probe(model, tcfg: TrainConfig, data: SequenceDataset, steps: int, see
 
 @torch.no_grad()
 def held_out(model, data: SequenceDataset, precision: str, device: torch.device) -> dict:
-    """BEV IoU per class over every held-out frame (as the training log's) and the depth
-    distribution's mean entropy over its maximum, log D."""
+    """BEV IoU per class over every held-out frame (as the training log's), the depth
+    distribution's mean entropy over its maximum, log D, and where the data holds the depth
+    field, the depth loss and the share of the feature pixels whose true bin lies in range (not
+    the far bin) that the most likely bin places within one bin of it."""
     model.eval()
     inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
-    depth: list[torch.Tensor] = []  # the image encoder's depth probabilities (N, D, h, w) of each batch
-    hook = model.encoder.image.register_forward_hook(lambda module, args, out: depth.append(out[1].float()))
-    entropy, pixels = 0.0, 0
-    try:
-        for start in range(0, len(data), 32):
-            items = collate([data[i] for i in range(start, min(start + 32, len(data)))], device)
-            with autocast(device, precision):
-                outputs = bev_logits(model, items["image"].flatten(0, 1))
-            count_bev(outputs["segmentation"][-1].float(), items["bev"].flatten(0, 1), inter, union)
-            p = depth.pop()
-            entropy += float(-(p * p.clamp_min(1e-12).log()).sum(1).sum())
-            pixels += p.shape[0] * p.shape[2] * p.shape[3]
-            bins = p.shape[1]
-    finally:
-        hook.remove()
+    entropy, pixels, ce, near, in_range = 0.0, 0, 0.0, 0, 0
+    has_depth = DEPTH in data[0]
+    for start in range(0, len(data), 32):
+        items = collate([data[i] for i in range(start, min(start + 32, len(data)))], device)
+        with autocast(device, precision):
+            outputs = bev_logits(model, items["image"].flatten(0, 1))
+            p = outputs["depth"].softmax(dim=1).float()  # (N, D, h, w)
+        count_bev(outputs["segmentation"][-1].float(), items["bev"].flatten(0, 1), inter, union)
+        entropy += float(-(p * p.clamp_min(1e-12).log()).sum(1).sum())
+        pixels += p.shape[0] * p.shape[2] * p.shape[3]
+        bins = p.shape[1]
+        if has_depth:
+            target = depth_bin(model.cfg.lift, items[DEPTH].flatten(0, 1))
+            ce += float(depth_loss(outputs["depth"], target)) * target.numel()
+            inside = target < bins - 1
+            near += int(((p.argmax(1) - target).abs() <= 1)[inside].sum())
+            in_range += int(inside.sum())
     iou = bev_iou(inter, union)
+    depth = {"depth_loss": ce / pixels, "depth_within_1_bin": near / max(in_range, 1)} if has_depth else {}
     return {"iou": iou.get("val_bev_iou_by_class", {}), "mean_iou": iou.get("val_bev_iou", math.nan),
-            "depth_entropy_fraction": entropy / pixels / math.log(bins)}
+            "depth_entropy_fraction": entropy / pixels / math.log(bins), **depth}
 
 
 def probe(profile: str, steps: int, seed: int, data_root: Path, threads: int = 1,
@@ -123,6 +137,7 @@ def probe(profile: str, steps: int, seed: int, data_root: Path, threads: int = 1
     on its training shards and score it on the held-out ones (benchmark.train's split);
     `overrides`: more hydra overrides (a smaller data set in tests)."""
     cfg = compose([f"profile={profile}", *CAMERA_ONLY, *overrides])
+    check_depth_data(cfg)
     prof, tcfg = profile_from(cfg), replace(build(TrainConfig, cfg.train, "train"), steps=steps)
     check_phases([steps], tcfg)  # a warm-up of exactly one step cannot be scheduled
     kernels.use(prof.kernels)  # before the first tensor operation
@@ -134,16 +149,19 @@ def probe(profile: str, steps: int, seed: int, data_root: Path, threads: int = 1
     train_shards, val_shards = split_shards(root)
     if not val_shards:
         raise ShardError(f"{root} has one shard: nothing to hold out")
-    train, val = frames(root, train_shards), frames(root, val_shards)
+    fields = (*FIELDS, DEPTH) if prof.data.depth else FIELDS
+    train, val = frames(root, train_shards, fields), frames(root, val_shards, fields)
     precision = resolve_precision(tcfg.precision, device)
     start = time.perf_counter()
     losses = train_probe(model, tcfg, train, steps, seed, precision, device, quiet)
     seconds = time.perf_counter() - start
     tail = max(1, min(50, steps // 5))  # the loss averaged over the first and the last steps
+    weight = model.cfg.losses.depth  # the losses' sum holds the depth term where it is on
     return {"profile": profile, "overrides": list(overrides), "steps": steps, "seed": seed, "threads": torch.get_num_threads(),
             "precision": precision, "cpu": kernels.cpu_name(), "train_frames": len(train), "held_out_frames": len(val),
             "frames_per_step": tcfg.batch_size * tcfg.sequence_length, "train_seconds": round(seconds, 1),
             "loss_first": sum(losses[:tail]) / tail, "loss_last": sum(losses[-tail:]) / tail,
+            **({"depth_weight": weight} if weight > 0 else {}),
             **held_out(model, val, precision, device)}
 
 
@@ -183,11 +201,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{result['profile']}: {result['steps']} steps of {result['frames_per_step']} frames on "
           f"{result['train_frames']} training frames, {result['threads']} thread(s), {result['precision']}, "
           f"{result['train_seconds']:.0f} s ({result['cpu']})")
-    print(f"segmentation loss {result['loss_first']:.4f} (first steps) -> {result['loss_last']:.4f} (last steps)")
+    loss = "segmentation + depth loss" if "depth_weight" in result else "segmentation loss"
+    print(f"{loss} {result['loss_first']:.4f} (first steps) -> {result['loss_last']:.4f} (last steps)")
     print(f"held-out BEV IoU on {result['held_out_frames']} frames (mean {result['mean_iou']:.3f}):")
     for name, value in result["iou"].items():
         print(f"  {name:<14} {value:.3f}")
     print(f"depth entropy {result['depth_entropy_fraction']:.1%} of the maximum (log D)")
+    if "depth_loss" in result:
+        print(f"depth loss {result['depth_loss']:.3f}; most likely bin within 1 bin of the true one on "
+              f"{result['depth_within_1_bin']:.1%} of the in-range feature pixels")
     if args.json:
         args.json.write_text(json.dumps(result, indent=1))
     return 0

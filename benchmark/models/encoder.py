@@ -50,7 +50,8 @@ class ImageEncoder(nn.Module):
             torch.as_tensor(depth_prior, dtype=torch.float32)[..., None])
 
     def forward(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """image (B, 3, H, W) in [0, 1] -> features (B, C, H/8, W/8), depth probs (B, D, H/8, W/8)."""
+        """image (B, 3, H, W) in [0, 1] -> features (B, C, H/8, W/8), depth logits (B, D, H/8, W/8):
+        logits, not probabilities, for the optional depth loss's cross-entropy."""
         _, s8, s16, s32 = self.backbone(image)
         x = self.lateral[0](s8)
         for lat, f in zip(self.lateral[1:], (s16, s32)):
@@ -59,7 +60,7 @@ class ImageEncoder(nn.Module):
         features, depth = out.split([self.feature_channels, out.shape[1] - self.feature_channels], dim=1)
         if self.depth_prior is not None:
             depth = depth + self.depth_prior.to(depth.dtype)
-        return features, depth.softmax(dim=1)
+        return features, depth
 
 
 class RouteEncoder(nn.Module):
@@ -119,22 +120,25 @@ class ObservationEncoder(nn.Module):
             cells = int(np.ceil(h / 32)) * int(np.ceil(w / 32))
             self.out = Flatten(cfg.widths[-1], cells, cfg.embedding - cfg.route_channels - cfg.speed_channels)
 
-    def forward(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:
+    def forward(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor,
+                with_depth: bool = False) -> torch.Tensor | tuple[torch.Tensor, torch.Tensor]:
         """image (B, 3, H, W) uint8-scaled to [0, 1], route (B, Cr) the route map's feature r_t
         (`self.route` of the map), speed (B, 1) m/s -> embedding (B, E) or, with a spatial latent,
-        (B, C, H', W')."""
+        (B, C, H', W'); `with_depth`: and the depth head's logits (B, D, H/8, W/8), which the
+        optional depth loss and the perception probe read."""
         m = self.speed(speed / SPEED_SCALE)  # (B, Cs)
         if not self.cfg.lift:
+            if with_depth:
+                raise ValueError("the no-3D encoder has no depth head")
             x = self.out(self.image_only(image)[-1])
             return torch.cat([x, route, m], dim=1)
-        features, depth = self.image(image)
-        bev = self.lift_norm(self.splat(features, depth))  # (B, C, G, G)
+        features, logits = self.image(image)
+        bev = self.lift_norm(self.splat(features, logits.softmax(dim=1)))  # (B, C, G, G)
         g = bev.shape[-1]
         extra = torch.cat([route, m], dim=1)[:, :, None, None].expand(-1, -1, g, g).to(bev.dtype)
         x = torch.cat([bev, extra], dim=1)
-        if self.cfg.spatial is not None:
-            return self.bev(x)
-        return self.out(self.bev(x)[-1])
+        x = self.bev(x) if self.cfg.spatial is not None else self.out(self.bev(x)[-1])
+        return (x, logits) if with_depth else x
 
 
 class _SpatialBev(nn.Module):

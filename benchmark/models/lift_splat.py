@@ -32,6 +32,17 @@ def depth_values(cfg: LiftConfig) -> np.ndarray:
     return np.linspace(cfg.depth_min, cfg.depth_max, cfg.depth_bins)
 
 
+def depth_bin(cfg: LiftConfig, depth: torch.Tensor) -> torch.Tensor:
+    """Depths (...) in m along the optical axis -> the index (...) long of the nearest bin of
+    `depth_values`, the target of the optional depth loss. Depths beyond the range, the sky's inf
+    included, take the far bin rather than being ignored: its points lie outside the lifting grid
+    on every profile (MILE's range ends past the grid's front edge), so the head learns to send
+    what is too far to place off the BEV instead of smearing it over the near cells."""
+    step = (cfg.depth_max - cfg.depth_min) / max(cfg.depth_bins - 1, 1)
+    index = torch.round((depth.float() - cfg.depth_min) / step)
+    return index.clamp(0, cfg.depth_bins - 1).long()
+
+
 def lift_points(cfg: LiftConfig, K: np.ndarray, M: np.ndarray, feature_shape: tuple[int, int],
                 stride: int) -> np.ndarray:
     """(D, Hf, Wf, 3) ego-frame points of every feature pixel at every depth bin."""

@@ -1,13 +1,16 @@
 """MILE's losses: action L1, top-k class-weighted cross-entropy on BEV segmentation per scale,
-instance centre (MSE) and offset (L1), and the balanced KL between posterior and prior."""
+instance centre (MSE) and offset (L1), the balanced KL between posterior and prior, and (off the
+paper, optional) the cross-entropy of lift-splat's depth head against the camera's depth."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 
+from benchmark.config import ConfigError
 from benchmark.models.decoder import SCALES
 from benchmark.models.rssm import Gaussian
 
@@ -28,6 +31,15 @@ class LossConfig:
     # previous action fits every other frame by staying stopped (docs/deviations.md).
     start_weight: float = 1.0
     start_speed: float = 0.5  # m/s: below it the ego counts as standing
+    # Off the paper (0 = off): BEVDepth's depth supervision of lift-splat's depth head, the
+    # cross-entropy of each feature pixel's depth distribution against the bin of the camera's
+    # depth there (`depth_loss`), times this weight; needs the data set's depth field (data.depth).
+    # On 24k frames the head stays near uniform without it (docs/experiments.md).
+    depth: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.depth) and self.depth >= 0):
+            raise ConfigError(f"model.losses.depth: the depth loss's weight, 0 (off) or more, got {self.depth}")
 
 
 def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
@@ -40,6 +52,17 @@ def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor,
     starts = (speed < cfg.start_speed) & (target[:, 0] > 0)
     weight = torch.where(starts, cfg.start_weight, 1.0)
     return (l1 * weight).sum() / weight.sum()
+
+
+def depth_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Cross-entropy of the depth head, logits (N, D, h, w), against the target bins (N, h, w)
+    (`lift_splat.depth_bin`), averaged over the feature pixels. On the full distribution, before
+    the splat's top-k: a target bin outside the top k has no weight after it (an infinite loss
+    without a gradient), while on all D bins the loss raises it into the top k."""
+    if target.shape != logits.shape[:1] + logits.shape[2:]:
+        raise ValueError(f"depth targets {tuple(target.shape)} do not match the depth head's "
+                         f"{tuple(logits.shape[:1] + logits.shape[2:])}: collected with another camera?")
+    return F.cross_entropy(logits.float(), target)
 
 
 def gaussian_kl(p: Gaussian, q: Gaussian) -> torch.Tensor:

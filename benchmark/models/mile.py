@@ -7,8 +7,10 @@ segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU)
 `on_policy` adds DAgger rounds after the offline training, and `speed_input` = False zeroes the
 speed m_t (a probe of inertia: a car that reads its own speed learns that standing still goes on),
 `route_to_encoder` = False keeps the route out of the latent (the policy reads r_t), so that
-the BEV decoder can only draw the scene from the camera, and `losses.start_weight` weights the
-action loss of the frames that leave a stop; the paper has none of these. The small profile
+the BEV decoder can only draw the scene from the camera, `losses.start_weight` weights the
+action loss of the frames that leave a stop, and `losses.depth` supervises lift-splat's depth head
+with the camera's depth (off in every profile; it reads the data set's depth field,
+`+data.depth=true`); the paper has none of these. The small profile
 trains with four on-policy rounds (their braking labels at standstill held: `on_policy.standstill_hold`)
 and `start_weight` 5 (benchmark/conf/sizes/small/mile.yaml):
 without them MILE small runs red lights.
@@ -28,10 +30,11 @@ import torch
 from torch import nn
 
 from benchmark.config import ConfigError
+from benchmark.data.dataset import DEPTH, FIELDS
 from benchmark.models.decoder import DecoderConfig, StyleDecoder
 from benchmark.models.encoder import EncoderConfig, ObservationEncoder
-from benchmark.models.lift_splat import LiftConfig
-from benchmark.models.losses import LossConfig, action_loss, bev_losses, kl_balancing
+from benchmark.models.lift_splat import LiftConfig, depth_bin
+from benchmark.models.losses import LossConfig, action_loss, bev_losses, depth_loss, kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.policy import Policy
 from benchmark.models.rssm import Rssm, RssmConfig
@@ -60,6 +63,8 @@ class MileConfig:
     def __post_init__(self) -> None:
         if not (self.route_to_encoder or self.route_to_policy):
             raise ConfigError("model.route_to_encoder=false needs model.route_to_policy=true: the route must reach the policy")
+        if self.losses.depth > 0 and not self.encoder.lift:
+            raise ConfigError("model.losses.depth needs model.encoder.lift=true: the no-3D encoder has no depth head")
 
 
 class Mile(Trainable):
@@ -67,6 +72,8 @@ class Mile(Trainable):
                  bev_size: int, route_size: int) -> None:
         super().__init__()
         self.cfg, self.on_policy = cfg, cfg.on_policy
+        if cfg.losses.depth > 0:
+            self.fields = (*FIELDS, DEPTH)
         spatial = cfg.rssm.spatial
         enc_cfg = EncoderConfig(**{**cfg.encoder.__dict__, "spatial": spatial})
         self.encoder = ObservationEncoder(enc_cfg, cfg.lift, K, M, image_shape)
@@ -108,15 +115,20 @@ class Mile(Trainable):
         """route map (N, R, R) uint8 -> r_t (N, Cr)."""
         return self.encoder.route(route[:, None].float() / 255.0)
 
-    def embed(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def embed(self, image: torch.Tensor, route: torch.Tensor, speed: torch.Tensor,
+              with_depth: bool = False) -> tuple[torch.Tensor, ...]:
         """image (N, 3, H, W) uint8, route (N, R, R) uint8, speed (N, 1) -> the embedding x_t (N, E)
-        or (N, C, h, w), and the route feature r_t (N, Cr) that the policy reads."""
+        or (N, C, h, w), and the route feature r_t (N, Cr) that the policy reads; `with_depth`:
+        and the depth head's logits (N, D, H/8, W/8)."""
         x = self.normalise(image)
         r = self.route_feature(route)
         speed = speed.float() if self.cfg.speed_input else torch.zeros_like(speed, dtype=torch.float32)
         seen = r.detach() if self.cfg.route_to_policy else r  # what the encoder's route channels get
         if not self.cfg.route_to_encoder:
             seen = torch.zeros_like(r)
+        if with_depth:
+            emb, logits = self.encoder(x, seen, speed, with_depth=True)
+            return emb, r, logits
         return self.encoder(x, seen, speed), r
 
     def heads(self, latent: torch.Tensor, route: torch.Tensor, decode: bool = True) -> dict:
@@ -138,17 +150,17 @@ class Mile(Trainable):
     # ---------------------------------------------------------------- training
     def forward(self, batch: dict[str, torch.Tensor], decode: bool = True) -> dict:
         """batch: image (B, T, 3, H, W), route_map (B, T, R, R), speed (B, T, 1), executed (B, T, 2)
-        -> action (B*T, 2), latent (B*T, L), the prior and posterior, and (if `decode` and a
-        loss needs them) the BEV outputs.
+        -> action (B*T, 2), latent (B*T, L), the prior and posterior, (if `decode` and a loss
+        needs them) the BEV outputs, and with the depth loss the depth logits (B*T, D, h, w).
 
         The world model transitions with the action the car executed (the dynamics it observed),
         the policy learns the expert's label: the two differ where the collection perturbed the
         command or the model drove, and a label fed back as the previous action would let the
         policy copy it (its own action is what it gets in closed loop)."""
         B, T = batch["image"].shape[:2]
-        emb, route = self.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
-                                batch["speed"].flatten(0, 1))  # (B*T, E), (B*T, Cr)
-        out = {}
+        emb, route, *depth = self.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
+                                        batch["speed"].flatten(0, 1), with_depth=self.cfg.losses.depth > 0)
+        out = {"depth": depth[0]} if depth else {}  # emb (B*T, E), route (B*T, Cr)
         if self.rssm is None:
             latent = emb
         else:
@@ -176,7 +188,9 @@ class Mile(Trainable):
         if "image" in out:
             image = batch["image"].flatten(0, 1).float() / 255.0
             losses["image"] = (out["image"].float() - image).abs().mean()
+        if "depth" in out:
+            losses["depth"] = depth_loss(out["depth"], depth_bin(self.cfg.lift, batch[DEPTH].flatten(0, 1)))
         weights = {"action": cfg.action, "segmentation": cfg.segmentation, "centre": cfg.centre,
-                   "offset": cfg.offset, "kl": cfg.kl, "image": cfg.image}
+                   "offset": cfg.offset, "kl": cfg.kl, "image": cfg.image, "depth": cfg.depth}
         losses["total"] = sum(weights[k] * v for k, v in losses.items())
         return losses

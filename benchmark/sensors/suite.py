@@ -11,12 +11,15 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 
+from benchmark.config import ConfigError
 from benchmark.sensors.bev import BevConfig, BevRenderer
 from benchmark.sensors.camera import CameraConfig, CameraRenderer, intrinsics
 from benchmark.sensors.lidar import Lidar, LidarConfig
 from benchmark.sensors.route_map import RouteMapConfig, route_map
 from benchmark.sim.env import UrbanDrivingEnv
 from benchmark.sim.world import WorldConfig
+
+DEPTH_STRIDE = 8  # the image encoder's feature stride: one depth per feature pixel that lift-splat lifts
 
 
 @dataclass(frozen=True)
@@ -29,9 +32,25 @@ class SensorConfig:
     lidar: LidarConfig | None = field(default_factory=LidarConfig)
 
 
+def block_depth(depth: np.ndarray, stride: int = DEPTH_STRIDE) -> np.ndarray:
+    """(H, W) depths along the optical axis (inf: sky) -> (H / stride, W / stride) float16, the
+    median of each stride x stride block: the depth of the surface most of the block shows, which
+    its pooled feature mostly describes (a minimum would put every ground block at its nearest row,
+    metres short at range). inf where half the block or more is sky (or beyond float16's 65,504 m);
+    float16's 11-bit mantissa is 2 cm at 37 m, far finer than lift-splat's 1 m bins."""
+    h, w = depth.shape[0] // stride, depth.shape[1] // stride
+    blocks = depth[:h * stride, :w * stride].reshape(h, stride, w, stride).transpose(0, 2, 1, 3)
+    return np.median(blocks.reshape(h, w, -1), axis=-1).astype(np.float16)
+
+
 class SensorSuite:
-    def __init__(self, road_map, cfg: SensorConfig) -> None:
-        self.cfg = cfg
+    """`depth`: also each frame's camera depth per feature pixel ("depth", `block_depth`), the
+    target of lift-splat's optional depth loss (collected with `DataConfig.depth`)."""
+
+    def __init__(self, road_map, cfg: SensorConfig, depth: bool = False) -> None:
+        if depth and not cfg.camera:
+            raise ConfigError("data.depth: the depth field is the camera's, and sensors.camera is off")
+        self.cfg, self.depth = cfg, depth
         self.camera = CameraRenderer(road_map, cfg.camera) if cfg.camera else None
         self.bev = BevRenderer(road_map, cfg.bev) if cfg.bev else None
         self.lidar = Lidar(cfg.lidar) if cfg.lidar else None
@@ -41,6 +60,8 @@ class SensorSuite:
         if cfg.camera:
             h, w = cfg.camera.shape
             out["image"] = gym.spaces.Box(0, 255, (h, w, 3), np.uint8)
+            if self.depth:
+                out["depth"] = gym.spaces.Box(0, np.inf, (h // DEPTH_STRIDE, w // DEPTH_STRIDE), np.float16)
         r = cfg.route.size
         out["route_map"] = gym.spaces.Box(0, 255, (r, r), np.uint8)
         if cfg.bev:
@@ -55,7 +76,11 @@ class SensorSuite:
     def observe(self, env: UrbanDrivingEnv) -> dict[str, np.ndarray]:
         world, ego = env.world, env.world.ego
         out = {"route_map": route_map(self.cfg.route, env.plan.reference, env.progress, ego.position, ego.heading)}
-        if self.camera:
+        if self.camera and self.depth:
+            buffers: dict = {}
+            out["image"] = self.camera.render(world, buffers=buffers)  # the same bytes as without buffers
+            out["depth"] = block_depth(buffers["depth"])
+        elif self.camera:
             out["image"] = self.camera.render(world)
         if self.bev:
             out.update(self.bev.render(world))
@@ -67,9 +92,9 @@ class SensorSuite:
 class SensorObservation(gym.ObservationWrapper):
     """Adds the sensors' readings to the privileged observation."""
 
-    def __init__(self, env: UrbanDrivingEnv, cfg: SensorConfig) -> None:
+    def __init__(self, env: UrbanDrivingEnv, cfg: SensorConfig, depth: bool = False) -> None:
         super().__init__(env)
-        self.suite = SensorSuite(env.road_map, cfg)
+        self.suite = SensorSuite(env.road_map, cfg, depth)
         self.observation_space = gym.spaces.Dict({**env.observation_space.spaces, **self.suite.spaces()})
         self.intrinsics = intrinsics(cfg.camera) if cfg.camera else None
 
@@ -78,7 +103,8 @@ class SensorObservation(gym.ObservationWrapper):
 
 
 def make_urban_env(sensors: SensorConfig | None = None, world: WorldConfig | dict | None = None,
-                   **kwargs) -> gym.Env:
-    """The world env; with `sensors`, observations also carry the sensors' readings."""
+                   depth: bool = False, **kwargs) -> gym.Env:
+    """The world env; with `sensors`, observations also carry the sensors' readings (with `depth`,
+    the camera's depth per feature pixel too: `SensorSuite`)."""
     env = UrbanDrivingEnv(world=world, **kwargs)
-    return SensorObservation(env, sensors) if sensors is not None else env
+    return SensorObservation(env, sensors, depth) if sensors is not None else env

@@ -88,10 +88,19 @@ def check_config(cfg: DictConfig) -> None:
     model value only after collecting the data, and a bad seed as a bare ValueError."""
     typed(int, cfg.seed, "seed")
     tcfg = build(TrainConfig, cfg.train, "train")
-    model_config(cfg.model)
+    check_depth_data(cfg)
     if profile_from(cfg).kernels == "portable" and tcfg.threads != 1:
         raise ConfigError(f"train.threads: portable kernels compute on one thread (a reduction split over more "
                           f"sums in another order), got {tcfg.threads}")
+
+
+def check_depth_data(cfg: DictConfig) -> None:
+    """The model config is valid, and a depth loss (`model.losses.depth`, MILE's) has the data
+    set's depth field to learn from: without it the data set would fail only once it loads."""
+    _, model = model_config(cfg.model)
+    weight = getattr(getattr(model, "losses", None), "depth", 0.0)
+    if weight > 0 and not profile_from(cfg).data.depth:
+        raise ConfigError(f"model.losses.depth={weight:g} needs the data set's depth field: add +data.depth=true")
 
 
 def seed_everything(seed: int) -> None:

@@ -34,6 +34,9 @@ losses:
   kl: 0.001
   kl_balancing: 0.75
   image: 0.0
+  # Off the paper, not set here (so the units' hashes stay): +model.losses.depth=W adds W x the
+  # cross-entropy of lift-splat's depth head against the camera's depth (BEVDepth); it reads the
+  # data set's depth field, +data.depth=true (benchmark/data/collection.py). docs/experiments.md.
 policy_width: null
 recurrent: true
 squeeze: 1024

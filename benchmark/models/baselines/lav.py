@@ -79,7 +79,7 @@ class Perception(nn.Module):
         """image (N, 3, H, W) uint8, lidar (N, 2, L, L) counts -> features (N, C, G/2, G/2) and
         segmentation logits (N, 8, S, S), centre heatmap (N, 1, S, S) on the labels' grid."""
         features, depth = self.image(normalise(image))
-        bev = self.splat(features, depth)  # (N, Cf, G, G)
+        bev = self.splat(features, depth.softmax(dim=1))  # (N, Cf, G, G); the encoder gives logits
         points = self.lidar(lidar.float().clamp(max=5) / 5)  # (N, 2, G, G)
         stages = self.backbone(torch.cat([bev, points.to(bev.dtype)], dim=1))
         size = stages[0].shape[-2:]
