@@ -8,6 +8,7 @@ Action Box(-1, 1, (2,)) = [acceleration (negative brakes), steering (+ right)], 
 from __future__ import annotations
 
 from functools import lru_cache
+from itertools import groupby
 
 import gymnasium as gym
 import numpy as np
@@ -122,15 +123,13 @@ class UrbanDrivingEnv(gym.Env):
         """The step's events that count: every red light and stop sign; of the collisions, at most
         one a physics step, de-duplicated by metrics.CollisionFilter (contacts first, then the
         memory's pruning at the ego's position of that step, as carla_gym's sensor and tick)."""
-        counted, times = [], sorted({e.time for e in events if e.type.startswith("collision")})
-        for e in events:
-            if not e.type.startswith("collision"):
-                counted.append(e)
-        for t in times:
-            contacts = [e for e in events if e.type.startswith("collision") and e.time == t]
-            for e in contacts:
+        counted = [e for e in events if not e.type.startswith("collision")]
+        contacts = [e for e in events if e.type.startswith("collision")]
+        for _, tick in groupby(contacts, key=lambda e: e.time):  # the world logs them in time order
+            tick = list(tick)
+            for e in tick:
                 self.collisions.register(e.actor, e.position, e)
-            hit = self.collisions.tick(contacts[0].position)
+            hit = self.collisions.tick(tick[0].position)
             counted += [hit] if hit is not None else []
         self.collisions.tick(tuple(self.world.ego.position))
         return sorted(counted, key=lambda e: e.time)
