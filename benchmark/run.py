@@ -2,7 +2,8 @@
 
 python -m benchmark.run ablations/latent_dim.yaml [--profile ci|small|paper]
     [--launcher local|debug|slurm] [--seeds 0,1,2] [--variants mile,no_kl] [--results DIR] [--tables DIR]
-    [--cache DIR] [--dry-run] [--force] [--rerun-failed] [--max-parallel N] [--partial] [--verify]
+    [--cache DIR] [--dry-run] [--status] [--budget 150m] [--force] [--rerun-failed] [--max-parallel N]
+    [--partial] [--verify]
 
 Every unit is named by the hash of its resolved config (and an evaluation also by its
 checkpoint), so a rerun skips finished work, a killed run resumes, changing one variant reruns
@@ -65,9 +66,12 @@ def some_variants(spec, names: tuple[str, ...], path: str):
 
 def parser() -> argparse.ArgumentParser:
     from benchmark.specs.launchers import LAUNCHERS
+    from benchmark.specs.paths import SPECS_DIR
 
+    specs = ", ".join(p.name for p in sorted(SPECS_DIR.glob("*.yaml")))
     ap = argparse.ArgumentParser(prog="python -m benchmark.run", description=__doc__.splitlines()[0])
-    ap.add_argument("spec", help="a spec file, e.g. ablations/latent_dim.yaml")
+    ap.add_argument("spec", help=f"a spec file: the paper's are in ablations/ ({specs}), or one of your own "
+                    "(schema: benchmark/specs/schema.py)")
     add_profile(ap)
     ap.add_argument("--launcher", default="local", help=f"one of {', '.join(LAUNCHERS)} (benchmark/conf/launcher; default local)")
     ap.add_argument("--seeds", type=_seeds, default=None, help="override the spec's seeds, e.g. 0,1,2")
@@ -77,6 +81,13 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--tables", default="paper_tables", help="rendered tables and plots (default paper_tables/)")
     ap.add_argument("--cache", default=None, help="shards and checkpoints (default $MILE_BENCH_CACHE or .cache/)")
     ap.add_argument("--dry-run", action="store_true", help="print the plan and its cost, run nothing")
+    ap.add_argument("--budget", default=None, metavar="DURATION",
+                    help="depth first within a time budget (150m, 2h, 1h30m): each model trained and driven "
+                         "through all its evaluations before the next, rows with all their seeds first; stops "
+                         "before the budget so the records can be committed, and a rerun continues")
+    ap.add_argument("--status", action="store_true",
+                    help="list each unit as done, missing or failed, the stale records (units no longer in the "
+                         "plan) and the measured cost to finish; run nothing (exit 1 while any is missing or stale)")
     ap.add_argument("--force", action="store_true", help="rerun every unit, cached or not")
     ap.add_argument("--rerun-failed", action="store_true", help="rerun units whose last run failed")
     ap.add_argument("--max-parallel", type=int, default=usable_cores(), help="jobs at once (default: the cores this process may use)")
@@ -101,6 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.profile not in PROFILE_NAMES:
             raise SpecError(unknown("profile", args.profile, list(PROFILE_NAMES)))
+        budget = None
+        if args.budget is not None:
+            from benchmark.specs.budget import parse_budget
+
+            try:
+                budget = parse_budget(args.budget)
+            except ValueError as err:
+                raise SpecError(str(err)) from None
         if args.max_parallel < 1:
             raise SpecError(f"--max-parallel: must be at least 1, got {args.max_parallel}")
         launcher = load_launcher(args.launcher)
@@ -126,6 +145,12 @@ def main(argv: list[str] | None = None) -> int:
     profile_cfg = compose([f"profile={args.profile}"])
     costs = CostModel.from_records(Path(args.results), args.profile, dict(profile_cfg.cost), profile_cfg.train.steps,
                                    kernels.cpu_name())
+    if args.status:
+        from benchmark.specs.runner import STATES, plan_status, stale_records, statuses
+
+        print(plan_status(plan, ctx, costs, stale=not args.variants))
+        open_units = any(STATES[s] != "done" for s in statuses(plan, ctx).values())
+        return 1 if open_units or (not args.variants and stale_records(plan, ctx)) else 0
     cores = usable_cores() if launcher.name == "local" else None
     plan_text = describe(plan, estimate(plan, ctx, costs, args.rerun_failed), args.max_parallel, cores)
     print(plan_text)
@@ -134,10 +159,19 @@ def main(argv: list[str] | None = None) -> int:
     if args.verify:
         return verify(plan, ctx, launcher, args.max_parallel)
     start = time.perf_counter()
-    reports = run_plan(plan, ctx, launcher, args.max_parallel, args.rerun_failed)
+    left = []
+    if budget is not None:
+        from benchmark.specs.budget import run_budgeted
+
+        reports, left = run_budgeted(plan, ctx, launcher, args.max_parallel, budget, costs, args.rerun_failed)
+    else:
+        reports = run_plan(plan, ctx, launcher, args.max_parallel, args.rerun_failed)
     print(summary_text(reports, results))
     code = 0
-    if args.variants:
+    if left:
+        print(f"not rendering {spec.spec}: the budget left {len(left)} model(s) to run ({', '.join(left[:4])}"
+              + (", ..." if len(left) > 4 else "") + "); rerun the same command to continue")
+    elif args.variants:
         print(f"not rendering {spec.spec}: --variants ran {', '.join(args.variants)} only")
     else:
         code = render(plan, results, Path(args.tables) / spec.spec / args.profile, args.partial)
@@ -213,6 +247,14 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600:.1f} h"
 
 
+def written(paths: list[Path]) -> str:
+    """Every file rendered, by stem with its formats: 'table2 (.tex, .md, .csv), table2_stats (.tex)'."""
+    stems: dict[str, list[str]] = {}
+    for p in paths:
+        stems.setdefault(p.stem, []).append(p.suffix)
+    return ", ".join(f"{stem} ({', '.join(suffixes)})" for stem, suffixes in stems.items())
+
+
 def render(plan, results: Path, out: Path, partial: bool) -> int:
     """Aggregate and render; refuses (1) when evaluations are missing, unless `partial`."""
     from benchmark.report.frame import frame_from_records, routes_from_records
@@ -228,7 +270,7 @@ def render(plan, results: Path, out: Path, partial: bool) -> int:
         print("nothing to render", file=sys.stderr)
         return 1
     paths = render_spec(plan.spec, frame, out, REFERENCE_DIR, routes_from_records(plan, results), plan.profile)
-    print(f"wrote {len(paths)} files to {out}/: " + ", ".join(p.name for p in paths if p.suffix in (".tex", ".png")))
+    print(f"wrote {len(paths)} files to {out}/: {written(paths)}")
     return 0
 
 

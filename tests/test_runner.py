@@ -234,3 +234,41 @@ def test_a_record_reproduced_but_for_timing_and_provenance_is_the_same_outcome()
     assert _outcome(again) == _outcome(first)
     moved = {**again, "metrics": {"driving_score": 40.5, "inference_hz": 48.7}}
     assert _outcome(moved) != _outcome(first)
+
+
+def test_a_budget_too_small_for_one_model_runs_nothing_and_says_so(tmp_path, capsys):
+    args = [str(tiny_spec(tmp_path / "tiny.yaml")), "--profile", "ci", "--launcher", "debug", "--budget", "1s",
+            "--results", str(tmp_path / "results"), "--tables", str(tmp_path / "tables"),
+            "--cache", str(tmp_path / "cache")]
+    assert main(args) == 0  # nothing cached: the profile's figures price a model at minutes
+    out = capsys.readouterr().out
+    assert "budget: stopping before mile seed 0" in out and "the budget left" in out
+    assert not list((tmp_path / "results").glob("*/*/*.json"))
+
+
+def test_a_killed_budgeted_run_continues_depth_first_without_redoing_a_model(first_run, tmp_path):
+    """--budget runs each model through its evaluations before the next (mile seed 0's evaluation
+    is written before mile seed 1 trains); killed after the first model, a rerun keeps its records
+    as they were and finishes the rest."""
+    root, _, _, _ = first_run
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    os.symlink(root / "cache" / "data", cache / "data")
+    results = tmp_path / "results" / "tiny" / "ci"
+    args = [str(tiny_spec(tmp_path / "tiny.yaml", expert=False)), "--profile", "ci", "--launcher", "debug",
+            "--budget", "3h", "--max-parallel", "1", "--results", str(tmp_path / "results"),
+            "--tables", str(tmp_path / "tables")]
+    proc = run_cli(args, cache)
+    deadline = time.time() + 300
+    while time.time() < deadline and not any(r["stage"] == "evaluate" for r in records(results).values()):
+        time.sleep(0.2)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    first = records(results)
+    names = sorted(r["name"] for r in first.values() if r["stage"] != "collect")
+    assert names == ["evaluate mile seed 0 recurrent r=0 CloudyNoon", "train mile seed 0"], names
+    assert run_cli(args, cache).wait() == 0
+    after = records(results)
+    assert all(after[k] == first[k] for k in first)  # the finished model was not redone
+    assert len([r for r in after.values() if r["stage"] == "train"]) == 4
+    assert (tmp_path / "tables" / "tiny" / "ci" / "table2.tex").exists()

@@ -260,6 +260,23 @@ def test_an_evaluation_key_holds_its_repeats_batch_and_scoring_rules_and_a_train
     assert config_hash(config, data_key) == config_hash(trimmed, data_key) == plan.units["train"][0].key
 
 
+def test_a_small_training_key_leaves_out_its_threads_and_the_runner_trains_at_one(tmp_path):
+    """At small (native kernels) the thread count is how a training runs: its key is the same at
+    any count, and the runner gives each training one thread unless the variant sets them. At ci
+    (portable kernels) the threads stay in the key, so the regression reference's keys hold."""
+    spec = load_spec(SPECS_DIR / "components.yaml")
+    small = expand(spec, "small", (0,)).units["train"][0]
+    assert small.payload["config"]["train"]["threads"] == 1
+    config, data_key = small.payload["config"], small.after[0].removeprefix("collect-")
+    two = {**config, "train": {**config["train"], "threads": 2}}
+    assert config_hash(config, data_key) == config_hash(two, data_key) == small.key
+    ci = expand(spec, "ci", (0,)).units["train"][0]
+    config, data_key = ci.payload["config"], ci.after[0].removeprefix("collect-")
+    assert config_hash({**config, "train": {**config["train"], "threads": 2}}, data_key) != ci.key
+    threaded = load_spec(write_spec(tmp_path, {**MINIMAL, "variants": [{"name": "mile", "overrides": ["train.threads=2"]}]}))
+    assert expand(threaded, "small", (0,)).units["train"][0].payload["config"]["train"]["threads"] == 2
+
+
 def test_an_evaluation_is_priced_per_route_and_repeat(tmp_path):
     """A record of one repeat prices a drive; an evaluation of three repeats costs three times it."""
     from benchmark.specs.costs import CostModel
@@ -272,3 +289,36 @@ def test_an_evaluation_is_priced_per_route_and_repeat(tmp_path):
     for repeats, seconds in ((1, 40.0), (3, 120.0)):
         unit = Unit("evaluate", f"b{repeats}", "e", {"agent": "expert", "settings": settings, "repeats": repeats})
         assert costs.seconds(unit) == (seconds, "similar")
+
+
+def test_a_camera_size_without_a_record_is_priced_by_its_pixels(tmp_path):
+    """Records of one model at two camera sizes price a third by the line through them, not by
+    their median; a size of its own record by that record."""
+    plan = expand(load_spec(SPECS_DIR / "resolution.yaml"), "ci", (0,))
+    by_width = {u.payload["config"]["sensors"]["camera"]["width"]: u for u in plan.units["train"]}
+    steps = training_steps(by_width[120].payload["config"])
+    for width, seconds_per_step in ((120, 1.0), (240, 2.5)):  # 9,000 and 36,000 pixels
+        unit = by_width[width]
+        write_json(tmp_path / "resolution" / "ci" / f"train-{unit.key}.json",
+                   {"stage": "train", "status": "done", "hash": unit.key, "payload": unit.payload,
+                    "wall_seconds": seconds_per_step * steps})
+    costs = CostModel.from_records(tmp_path, "ci", {"collect": 1, "train": 1, "route": 1}, 1)
+    seconds, source = costs.seconds(by_width[480])  # 144,000 pixels: 0.5 s + 5.56e-5 s a pixel
+    assert source == "similar" and seconds == pytest.approx((0.5 + 144_000 * 1.5 / 27_000) * steps)
+    assert costs.seconds(by_width[240]) == (2.5 * steps, "record")
+
+
+def test_status_lists_missing_and_stale_units_and_exits_1_until_there_are_none(tmp_path, capsys):
+    import shutil
+
+    results = tmp_path / "results"
+    shutil.copytree(Path("results/components/ci"), results / "components" / "ci")
+    args = ["ablations/components.yaml", "--profile", "ci", "--status", "--results", str(results),
+            "--cache", str(tmp_path / "cache")]
+    assert main(args) == 0
+    assert "0 missing, 0 failed, 0 stale" in capsys.readouterr().out
+    evaluation = sorted((results / "components" / "ci").glob("evaluate-*.json"))[0]
+    evaluation.rename(evaluation.with_name("evaluate-000000000000.json"))  # its unit is missing, it is stale
+    assert main(args) == 1
+    out = capsys.readouterr().out
+    assert "1 missing" in out and "1 stale" in out and "stale    evaluate-000000000000.json" in out

@@ -1,6 +1,7 @@
 """What a unit costs, from the wall times of the records already made: the same unit's own record
 first (a unit run again with --force), else the median over records of the same kind on the same
-profile (a training per step of the same model config, then of the same model; an evaluation per
+profile (a training per step of the same model config and camera size, then of the same config at
+other camera sizes by its pixels, then of the same model; an evaluation per
 route of the same agent; a collection per frame), else the profile's cost figure
 (benchmark/conf/profile). The records are every spec's under the results folder, so a spec never
 run before is priced by what its models cost in the others (a record another spec copied counts
@@ -26,6 +27,26 @@ def _model_key(config: dict) -> str:
     return json.dumps(config["model"], sort_keys=True)
 
 
+def _pixels(config: dict) -> int:
+    camera = config["sensors"]["camera"]
+    return int(camera["height"]) * int(camera["width"])
+
+
+def _by_pixels(measured: dict[int, list[float]], pixels: int) -> float:
+    """Seconds per step at `pixels` from the medians measured at other camera sizes: a line
+    through them (a step's cost is a fixed part and a part per pixel), or, from one size alone,
+    proportional to the pixels. A slope is never negative (timing noise), and a smaller size than
+    any measured costs at least its pixels' share of the smallest."""
+    points = sorted((px, statistics.median(v)) for px, v in measured.items())
+    if len(points) == 1:
+        (px, sec), = points
+        return sec * pixels / px
+    xs, ys = zip(*points)
+    mx, my = statistics.fmean(xs), statistics.fmean(ys)
+    slope = max(0.0, sum((x - mx) * (y - my) for x, y in points) / sum((x - mx) ** 2 for x in xs))
+    return max(my + slope * (pixels - mx), ys[0] * min(1.0, pixels / xs[0]))
+
+
 def training_steps(config: dict) -> int:
     """A training's steps, its on-policy rounds' included."""
     rounds = config["model"].get("on_policy") or {}
@@ -48,7 +69,9 @@ class CostModel:
     profile_cost: dict  # the profile's figures: collect, train (per training), route
     profile_steps: int  # the steps the profile's train figure is for
     own: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # unit key -> wall seconds
-    per_step: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model config
+    per_step: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model config, camera size
+    per_step_size: dict[str, dict[int, list[float]]] = field(  # model config -> camera pixels -> s/step
+        default_factory=lambda: defaultdict(lambda: defaultdict(list)))
     per_step_name: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model name
     per_route: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # agent
     per_frame: list[float] = field(default_factory=list)
@@ -85,7 +108,8 @@ class CostModel:
             model.own[r["hash"]].append(seconds)
             if r["stage"] == "train":
                 config = payload["config"]
-                model.per_step[_model_key(config)].append(seconds / training_steps(config))
+                model.per_step[_model_key(config) + str(_pixels(config))].append(seconds / training_steps(config))
+                model.per_step_size[_model_key(config)][_pixels(config)].append(seconds / training_steps(config))
                 model.per_step_name[config["model"]["name"]].append(seconds / training_steps(config))
             elif r["stage"] == "evaluate" and _routes(payload):
                 model.per_route[model.agent(payload)].append(seconds / _routes(payload))
@@ -112,9 +136,12 @@ class CostModel:
         if unit.stage == "train":
             config = p["config"]
             steps = training_steps(config)
-            for table, key in ((self.per_step, _model_key(config)), (self.per_step_name, config["model"]["name"])):
-                if table.get(key):
-                    return statistics.median(table[key]) * steps, "similar"
+            if self.per_step.get(key := _model_key(config) + str(_pixels(config))):
+                return statistics.median(self.per_step[key]) * steps, "similar"
+            if self.per_step_size.get(_model_key(config)):  # the same model at other camera sizes
+                return _by_pixels(self.per_step_size[_model_key(config)], _pixels(config)) * steps, "similar"
+            if self.per_step_name.get(name := config["model"]["name"]):
+                return statistics.median(self.per_step_name[name]) * steps, "similar"
             return self.profile_cost["train"] * steps / self.profile_steps, "profile"
         if unit.stage == "evaluate":
             routes = _routes(p)

@@ -29,7 +29,7 @@ from benchmark.config import CONF_DIR, build
 from benchmark.cores import usable_cores
 from benchmark.specs.plan import Unit, unit_from, unit_to
 from benchmark.specs.records import read_json, write_json
-from benchmark.specs.units import EVALUATION_THREADS, Context, execute
+from benchmark.specs.units import Context, execute, unit_threads
 
 LAUNCHERS = tuple(sorted(p.stem for p in (CONF_DIR / "launcher").glob("*.yaml")))
 POLL_SECONDS = 0.5  # result files are looked for this often (a file system call, cheap)
@@ -95,14 +95,6 @@ def launch(units: list[Unit], ctx: Context, cfg: LauncherConfig, max_parallel: i
             unit = pending.pop(0)
             running[executor.submit(UnitJob(), unit_to(unit), asdict(ctx))] = unit
         _wait(running, ctx, on_done, until_one=bool(pending))
-
-
-def unit_threads(unit: Unit) -> int:
-    """The torch threads a unit runs with: a training its config's `train.threads`, an evaluation
-    EVALUATION_THREADS; a collection counts one (its workers are processes, which share cores well)."""
-    if unit.stage == "train":
-        return int(unit.payload["config"]["train"]["threads"])
-    return EVALUATION_THREADS if unit.stage == "evaluate" else 1
 
 
 def jobs_at_once(units: list[Unit], max_parallel: int, cores: int) -> int:

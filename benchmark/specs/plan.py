@@ -26,6 +26,11 @@ from benchmark.sim.town import TownError
 from benchmark.specs.schema import Spec, SpecError, Variant
 
 NOT_HASHED = ("out", "data_root", "launcher")  # where and how a unit runs, not what it computes
+# Where kernels are native, floats already differ between CPUs: the thread count is how a training
+# runs, like the CPU, written in its record and left out of its key. The runner trains at one thread
+# there (two 1-thread trainings train 1.5x the iterations of one 2-thread training on 2 cores:
+# docs/experiments.md) unless a variant sets train.threads. Portable kernels (ci) keep it hashed.
+RUN_THREADS = 1
 STAGES = ("collect", "train", "evaluate")
 
 
@@ -78,6 +83,8 @@ def config_hash(config: dict, data_key: str) -> str:
     """The hash of a resolved config (a plain dict) without where and how it runs, and of the
     key of the data it trains on."""
     kept = {k: v for k, v in config.items() if k not in NOT_HASHED}
+    if config.get("kernels") == "native":
+        kept["train"] = {k: v for k, v in kept["train"].items() if k != "threads"}
     kept["eval"] = {k: v for k, v in kept.get("eval", {}).items() if k not in ("batch", "repeats")}  # how evaluations drive, not what trains
     return digest({"config": kept, "data": data_key})
 
@@ -111,6 +118,8 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
                 continue
             cfg = resolved(spec, variant, profile, seed)
             config = OmegaConf.to_container(cfg, resolve=True)
+            if config.get("kernels") == "native" and not _sets_threads(variant.overrides_for(profile)):
+                config["train"]["threads"] = RUN_THREADS
             data_key = profile_from(cfg).data.digest()
             if data_key not in collect:
                 collect[data_key] = Unit("collect", data_key, f"collect {data_key}", {"config": config})
@@ -127,6 +136,10 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
                                              f"evaluate {variant.name} seed {seed} {mode} r={ratio:g} {weather}",
                                              {**ev, "variant": variant.name}, (f"train-{key}",)))
     return Plan(spec, profile, {"collect": list(collect.values()), "train": train, "evaluate": evaluate})
+
+
+def _sets_threads(overrides: tuple[str, ...]) -> bool:
+    return any(o.lstrip("+~").split("=", 1)[0] == "train.threads" for o in overrides)
 
 
 def _modes(spec: Spec, cfg: DictConfig) -> tuple[str, ...]:

@@ -71,6 +71,39 @@ def estimate(plan: Plan, ctx: Context, costs: CostModel, rerun_failed: bool = Fa
     return out
 
 
+STATES = {"cached": "done", "shared": "done", "failed": "failed", "todo": "missing"}
+
+
+def stale_records(plan: Plan, ctx: Context) -> list[Path]:
+    """Records in the spec's results folder whose unit is not in the plan: made by an older config,
+    data version or scoring version. Nothing renders them (report.frame reads the plan's units)."""
+    ids = {u.id for u in plan.all()}
+    return sorted(p for p in Path(ctx.results).glob("*.json") if p.stem not in ids)
+
+
+def plan_status(plan: Plan, ctx: Context, costs: CostModel, stale: bool = True) -> str:
+    """One line per unit (stage, done / missing / failed, its name, the measured cost of a missing
+    one), the stale records, and the cost to finish; `stale=False` for a plan of some variants."""
+    state_of = statuses(plan, ctx)
+    costs.know(plan.units["train"])
+    lines, todo = [], 0.0
+    for unit in plan.all():
+        state = STATES[state_of[unit.id]]
+        cost = ""
+        if state != "done":
+            seconds, source = costs.seconds(unit)
+            todo += seconds
+            cost = f"{seconds / 60:6.1f} min ({source})"
+        lines.append(f"  {unit.stage:>8}  {state:<7}  {unit.name:<58} {cost}")
+    counts = {s: sum(1 for u in plan.all() if STATES[state_of[u.id]] == s) for s in ("done", "missing", "failed")}
+    old = stale_records(plan, ctx) if stale else []
+    lines += [f"  {'record':>8}  stale    {p.name}" for p in old]
+    lines.append(f"{plan.spec.spec} on {plan.profile}: {counts['done']} done, {counts['missing']} missing, "
+                 f"{counts['failed']} failed" + (f", {len(old)} stale" if stale else "")
+                 + f"; to finish: about {todo / 3600:.1f} h of work")
+    return "\n".join(lines)
+
+
 def run_plan(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: int,
              rerun_failed: bool = False, quiet: bool = False) -> dict[str, StageReport]:
     reports: dict[str, StageReport] = {}

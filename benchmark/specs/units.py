@@ -41,6 +41,14 @@ class Context:
         return Path(self.results) / f"{unit.id}.json"
 
 
+def unit_threads(unit: Unit) -> int:
+    """The torch threads a unit runs with: a training its config's `train.threads`, an evaluation
+    EVALUATION_THREADS; a collection counts one (its workers are processes, which share cores well)."""
+    if unit.stage == "train":
+        return int(unit.payload["config"]["train"]["threads"])
+    return EVALUATION_THREADS if unit.stage == "evaluate" else 1
+
+
 def execute(unit: Unit, ctx: Context) -> dict:
     """Run `unit` unless a valid record of it exists; returns its record."""
     path = ctx.record_path(unit)
@@ -57,7 +65,8 @@ def execute(unit: Unit, ctx: Context) -> dict:
         record = {"unit": unit.id, "stage": unit.stage, "name": unit.name, "hash": unit.key,
                   "spec": ctx.spec, "spec_version": ctx.spec_version, "profile": ctx.profile,
                   "payload": unit.payload, "status": status, "error": error, **result,
-                  "wall_seconds": round(time.perf_counter() - start, 2), "finished_at": time.time(),
+                  "wall_seconds": round(time.perf_counter() - start, 2), "threads": unit_threads(unit),
+                  "finished_at": time.time(),
                   **environment()}
         if record["status"] == "done" and _outcome(record) == _outcome(read_json(path) or {}):
             return read_json(path)  # reproduced: the record of its first making stays as it is
@@ -65,7 +74,7 @@ def execute(unit: Unit, ctx: Context) -> dict:
         return record
 
 
-PROVENANCE = ("wall_seconds", "finished_at", "host", "python", "platform", "versions", "git", "kernels")
+PROVENANCE = ("wall_seconds", "threads", "finished_at", "host", "python", "platform", "versions", "git", "kernels")
 # measured rates and times, in the metrics and per route: no rerun repeats them
 TIMING = ("inference_hz", "wall_seconds", "train_seconds")
 
