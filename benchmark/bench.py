@@ -27,6 +27,9 @@ python -m benchmark.bench ppo --checkpoint ROACH_RUN_DIR [--steps 2048]
 python -m benchmark.bench traffic --profile small [--seeds 0,1,2] [--towns Town01,...]
     the expert on every route of every town: its driving score, the share of routes in which
     background cars crashed among themselves or into pedestrians, traffic counts and speed.
+python -m benchmark.bench skills --profile small [--agent expert] [--checkpoint RUN_DIR]
+    the whole skills suite for one agent (every instance of every skill, the profile's batch), one
+    thread: its wall time from the start, agent steps/s while driving, the pass rates.
 """
 
 from __future__ import annotations
@@ -437,9 +440,29 @@ def bench_ppo(checkpoint: str, steps: int) -> None:
     print(f"  update:  {update_s:7.1f} s for {update['epochs']} epoch(s) (approx. KL {update['approx_kl']:.4f})")
 
 
+def bench_skills(profile_name: str, agent: str, checkpoint: str | None) -> None:
+    """The suite as `python -m benchmark.skills` drives it, timed from loading its skill files."""
+    import torch
+
+    from benchmark import kernels
+    from benchmark.skills import run_skills
+
+    torch.set_num_threads(1)  # a learned agent's forward passes, as an evaluation unit's
+    start = time.perf_counter()
+    out = run_skills(agent, checkpoint, profile_name)
+    wall = time.perf_counter() - start
+    print(f"skills benchmark, {agent}{f' ({checkpoint})' if checkpoint else ''}, profile {out['profile']}, batch "
+          f"{out['batch']}, one thread, {kernels.cpu_name()}")
+    print(f"  {len(out['instances'])} instances of {len(out['skills'])} skills, {out['agent_steps']} agent steps: "
+          f"{wall:.1f} s ({out['agent_steps'] / out['wall_seconds']:.1f} agent steps/s while driving)")
+    print("  passes: " + ", ".join(f"{s['name']} {s['passes']}/{s['n']}" for s in out["skills"]))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m benchmark.bench")
-    ap.add_argument("what", choices=["sim", "traffic", "render", "collect", "train", "deploy", "video", "ppo"])
+    ap.add_argument("what", choices=["sim", "traffic", "render", "collect", "train", "deploy", "video", "ppo",
+                                     "skills"])
+    ap.add_argument("--agent", default="expert", help="skills: the agent, as benchmark.skills --agent names it")
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--sequence-length", type=int, default=12)
     ap.add_argument("--frames", type=int, default=None)
@@ -486,6 +509,9 @@ def main(argv: list[str] | None = None) -> int:
             bench_breakdown(args.profile, args.model, args.steps or 6, args.kernels)
         else:
             bench_train(args.profile, args.steps or 20, precisions, args.kernels)
+        return 0
+    if args.what == "skills":
+        bench_skills(args.profile, args.agent, args.checkpoint)
         return 0
     if args.what == "traffic":
         bench_traffic(args.profile, [int(s) for s in args.seeds.split(",")], args.towns.split(","))
