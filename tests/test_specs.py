@@ -260,7 +260,7 @@ def test_an_evaluation_key_holds_its_repeats_batch_and_scoring_rules_and_a_train
     assert config_hash(config, data_key) == config_hash(trimmed, data_key) == plan.units["train"][0].key
 
 
-def test_a_small_training_key_leaves_out_its_threads_and_the_runner_trains_at_one(tmp_path):
+def test_a_small_training_key_leaves_out_its_threads_and_cost_figures_and_the_runner_trains_at_one(tmp_path):
     """At small (native kernels) the thread count is how a training runs: its key is the same at
     any count, and the runner gives each training one thread unless the variant sets them. At ci
     (portable kernels) the threads stay in the key, so the regression reference's keys hold."""
@@ -268,7 +268,7 @@ def test_a_small_training_key_leaves_out_its_threads_and_the_runner_trains_at_on
     small = expand(spec, "small", (0,)).units["train"][0]
     assert small.payload["config"]["train"]["threads"] == 1
     config, data_key = small.payload["config"], small.after[0].removeprefix("collect-")
-    two = {**config, "train": {**config["train"], "threads": 2}}
+    two = {**config, "train": {**config["train"], "threads": 2}, "cost": {"collect": 1, "train": 1, "route": 1}}
     assert config_hash(config, data_key) == config_hash(two, data_key) == small.key
     ci = expand(spec, "ci", (0,)).units["train"][0]
     config, data_key = ci.payload["config"], ci.after[0].removeprefix("collect-")

@@ -29,7 +29,9 @@ NOT_HASHED = ("out", "data_root", "launcher")  # where and how a unit runs, not 
 # Where kernels are native, floats already differ between CPUs: the thread count is how a training
 # runs, like the CPU, written in its record and left out of its key. The runner trains at one thread
 # there (two 1-thread trainings train 1.5x the iterations of one 2-thread training on 2 cores:
-# docs/experiments.md) unless a variant sets train.threads. Portable kernels (ci) keep it hashed.
+# docs/experiments.md) unless a variant sets train.threads. The profile's cost figures (what --dry-run
+# prices by) are no part of what trains either. Portable kernels (ci) keep both hashed, so the keys of
+# the regression reference hold.
 RUN_THREADS = 1
 STAGES = ("collect", "train", "evaluate")
 
@@ -85,6 +87,7 @@ def config_hash(config: dict, data_key: str) -> str:
     kept = {k: v for k, v in config.items() if k not in NOT_HASHED}
     if config.get("kernels") == "native":
         kept["train"] = {k: v for k, v in kept["train"].items() if k != "threads"}
+        kept.pop("cost", None)
     kept["eval"] = {k: v for k, v in kept.get("eval", {}).items() if k not in ("batch", "repeats")}  # how evaluations drive, not what trains
     return digest({"config": kept, "data": data_key})
 
