@@ -3,6 +3,7 @@
 
     nox -s tests                      the test suite
     nox -s lint                       pyflakes over the package and tests
+    nox -s fuzz                       10,000 town and 2,000 spec mutants (tests/test_fuzz.py at length)
     nox -s reproduce_table2 [-- ARGS] python -m benchmark.run ablations/components.yaml ARGS
                                       (one session per paper table and figure; reproduce_all runs them all)
     nox -s regression [-- --update]   ci-profile specs against results/reference/ci
@@ -49,6 +50,15 @@ def python(session: nox.Session, *args: str) -> None:
 @nox.session(venv_backend="none")
 def tests(session: nox.Session) -> None:
     python(session, "-m", "pytest", "-q", *session.posargs)
+
+
+@nox.session(venv_backend="none")
+def fuzz(session: nox.Session) -> None:
+    """tests/test_fuzz.py at length: 10,000 town and 2,000 spec mutants from a fixed seed, in this
+    process (the suite runs a few); `-- -k town` runs the towns alone."""
+    env = {**shared_env(session), "MILE_BENCH_FUZZ_TOWNS": "10000", "MILE_BENCH_FUZZ_SPECS": "2000"}
+    session.run(str(BIN / "python"), "-m", "pytest", "-q", "-n", "0", "tests/test_fuzz.py",
+                "--hypothesis-show-statistics", *session.posargs, env=env, external=True)
 
 
 @nox.session(venv_backend="none")

@@ -28,6 +28,7 @@ from benchmark.evaluate.user_agents import AgentError, Slots, is_import_path, lo
 from benchmark.metrics import collision_sides
 from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile
+from benchmark.progress import progress
 from benchmark.sim.env import road_map_of
 from benchmark.sim.expert import AGENTS as PRIVILEGED
 from benchmark.sim.town import TownError, unknown
@@ -60,16 +61,20 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--agent-kwargs", default="{}", help="a user's agent's keyword arguments, as JSON")
     add_town(ap)
     add_weather(ap, "CloudyNoon")
-    ap.add_argument("--routes", default="all", help="'all' or comma-separated route indices of the town, e.g. 0,3,7")
+    ap.add_argument("--routes", default="all", help="'all' or comma-separated route indices of the town, e.g. 0,3,7 "
+                    "(default all)")
     add_profile(ap, why="a checkpoint's own profile wins")
     ap.add_argument("--seed", type=int, default=0, help="traffic seed (default 0)")
     ap.add_argument("--repeats", type=int, default=1, help="drive each route this many times, repeat r in the "
                     f"traffic of seed + {REPEAT_SEED_STRIDE} r (default 1)")
     ap.add_argument("--json", default=None, help="write the results here (its folder must exist)")
     ap.add_argument("--checkpoint", default=None, help="run folder of a trained model (--agent mile)")
-    ap.add_argument("--mode", default="recurrent", help="deployment mode: " + ", ".join(MODES))
-    ap.add_argument("--imagination-ratio", type=float, default=0.0)
-    ap.add_argument("--noise", type=float, default=0.5, help="state noise of recurrent_noise")
+    ap.add_argument("--mode", default="recurrent", help="MILE's deployment mode: " + ", ".join(MODES)
+                    + " (default recurrent)")
+    ap.add_argument("--imagination-ratio", type=float, default=0.0,
+                    help="the share of each 2 s window that MILE drives without its camera, on its imagined "
+                         "latent state (the paper's Figure 4), in [0, 1) (default 0)")
+    ap.add_argument("--noise", type=float, default=0.5, help="state noise of recurrent_noise (default 0.5)")
     ap.add_argument("--bev-iou", action="store_true", help="also decode the BEV each tick and report its IoU")
     ap.add_argument("--video", default=None, metavar="DIR",
                     help="write one MP4 per route here: camera, BEV labels, MILE's decoded BEV, infractions "
@@ -116,10 +121,17 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{args.agent} on {args.town} / {args.weather}, profile {profile.name}, seed {args.seed}")
     print(f"{'route':>6} " + " ".join(f"{c:>18}" for c in COLUMNS) + "  termination")
 
+    # A line per finished route while the drives run (routes in a batch finish in any order), the
+    # table's rows in route order.
+    bar = progress(len(routes) * args.repeats, "drive", "route")
+
+    def finished(r: dict) -> None:
+        bar.set_postfix_str(f"route {r['route']}: DS {r['driving_score']:.1f}, {r['termination']}")
+        bar.update(1)
+
     def show(r: dict) -> None:
         name = f"{r['route']}" + (f"/{r['repeat']}" if args.repeats > 1 else "")
-        print(f"{name:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}",
-              flush=True)
+        bar.write(f"{name:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}")
 
     if args.agent in BASELINES or own_model:
         def make_agent(slots: int):  # the baselines' protocol
@@ -137,10 +149,12 @@ def main(argv: list[str] | None = None) -> int:
             return Privileged(args.agent, slots)
     try:
         out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch, video,
-                           args.repeats)
+                           args.repeats, finished)
     except AgentError as err:  # a user's agent broke the protocol while driving
         print(f"error: {err}", file=sys.stderr)
         return 2
+    finally:
+        bar.close()
     agg = out["aggregate"]
     print(f"{'mean':>6} " + " ".join(f"{agg[c]:>18.3f}" for c in COLUMNS))
     if "inference_hz" in agg:

@@ -56,7 +56,7 @@ def test_geometry_a_town_file_cannot_have_is_an_error_when_it_is_loaded(tmp_path
     data["roads"][1]["curvature"] = 0.5
     path = tmp_path / "Tight.yaml"
     path.write_text(yaml.safe_dump(data))
-    with pytest.raises(TownError, match=r"road J-E: curvature: curvature 0.5 too tight for a road of 150 m"):
+    with pytest.raises(TownError, match=r"Tight.yaml: roads\[1\].curvature: 0.5 1/m too tight for road J-E, 150 m between its junctions"):
         road_map_of(str(path))
 
 

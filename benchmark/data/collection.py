@@ -29,9 +29,9 @@ from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
-from tqdm import tqdm
 
 from benchmark.cores import usable_cores
+from benchmark.progress import progress
 from benchmark.sensors.suite import SensorConfig, make_urban_env
 from benchmark.sim.expert import EXPERT_PARAMS, Expert
 from benchmark.sim.world import WorldConfig
@@ -281,7 +281,7 @@ def _collect_locked(cfg: DataConfig, root: Path, workers: int | None, quiet: boo
     workers = workers or usable_cores()
     start = time.perf_counter()
     frames = 0
-    bar = tqdm(total=len(todo), desc="collect", unit="episode", disable=quiet)
+    bar = progress(len(todo), "collect", "episode", disable=quiet)
     # The expert's episodes one by one; an agent's in groups of at most `slots`, the groups spread
     # over the workers (the agent runs at batch `slots` whatever a group's size).
     group = 1 if make_driver is None else min(slots, -(-len(todo) // workers))

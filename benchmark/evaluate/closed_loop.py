@@ -47,12 +47,13 @@ class _Drive:
 
 def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, routes: list[int], seed: int,
                  profile: Profile, progress: Callable[[dict], None] | None = None, batch: int | None = None,
-                 video: VideoConfig | None = None, repeats: int = 1) -> dict:
+                 video: VideoConfig | None = None, repeats: int = 1,
+                 finished: Callable[[dict], None] | None = None) -> dict:
     """Drive every route to its end `repeats` times, `batch` at once (default: the profile's
     eval.batch); `make_agent(slots)` builds the agent. Returns the aggregate and the per-route
     results (repeat 0's routes in the order of `routes`, then repeat 1's, ...); `progress` gets each
-    result in that order. With `video`, each drive's clip goes to video.folder
-    (benchmark/evaluate/video.py) and its result names it."""
+    result in that order, `finished` each as its drive ends (a progress bar). With `video`, each
+    drive's clip goes to video.folder (benchmark/evaluate/video.py) and its result names it."""
     slots = batch or profile.eval_batch
     agent = make_agent(slots)
     drives = [(repeat, route) for repeat in range(repeats) for route in routes]
@@ -94,6 +95,8 @@ def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, rout
                     result["video"] = str(kept) if kept else None
                 done[d.position] = result
                 driving[k] = None
+                if finished:
+                    finished(result)
         while progress and shown < len(drives) and shown in done:
             progress(done[shown])
             shown += 1

@@ -14,13 +14,13 @@ import gymnasium as gym
 import numpy as np
 
 from benchmark import metrics
-from benchmark.sim import hazards
+from benchmark.sim import hazards, town_contract
 from benchmark.sim.criteria import LaneCriterion
 from benchmark.sim.expert import from_action
-from benchmark.sim.road_map import RoadMap, build_road_map
+from benchmark.sim.road_map import RoadMap
 from benchmark.sim.routes import RoutePlan, plan_route, random_route
 from benchmark.sim.signals import RED, YELLOW
-from benchmark.sim.town import TownError, load_town, unknown
+from benchmark.sim.town import TownError, unknown
 from benchmark.sim.weather import get_weather
 from benchmark.sim.world import World, WorldConfig
 
@@ -30,22 +30,10 @@ N_NEIGHBOURS = 8
 
 @lru_cache(maxsize=8)
 def road_map_of(town: str) -> RoadMap:
-    """Towns are immutable: build each geometry once per process. Every rule that building the
-    road map or its routes can trip is a TownError naming the town (a town file is checked whole
-    when it is loaded, before anything drives)."""
-    town_data = load_town(town)
-    try:
-        road_map = build_road_map(town_data)
-    except TownError:
-        raise
-    except ValueError as err:
-        raise TownError(f"{town}: {err}") from None
-    for route in town_data.routes:
-        try:
-            plan_route(road_map, route)
-        except (ValueError, KeyError, StopIteration) as err:
-            raise TownError(f"{town}: route {route.name} ({' -> '.join(route.path)}) cannot be driven: {err}") from None
-    return road_map
+    """Towns are immutable: build each geometry once per process. A town is checked whole against
+    its contract when it is loaded, before anything drives (benchmark/sim/town_contract.py): a
+    TownError on one line naming the file and the key."""
+    return town_contract.load(town)
 
 
 class UrbanDrivingEnv(gym.Env):

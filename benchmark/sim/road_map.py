@@ -14,7 +14,7 @@ from highway_env.road.lane import LineType
 from highway_env.road.road import RoadNetwork
 
 from benchmark.sim.lanes import PolylineLane, arc, bezier, offset_polyline
-from benchmark.sim.town import Town, TownError
+from benchmark.sim.town import Town
 
 LaneIndex = tuple[str, str, int]
 
@@ -147,16 +147,15 @@ def _extents(road, forward: bool) -> tuple[float, float]:
     return (n / 2, n / 2)
 
 
-def build_road_map(town: Town) -> RoadMap:
+def road_arms(town: Town) -> tuple[dict[str, np.ndarray], dict[str, dict[str, Arm]]]:
+    """Each road's centreline and each junction's arms: what the town contract measures before the
+    lanes are built (benchmark/sim/town_contract.py)."""
     w = town.lane_width
     pos = {n: np.array(j.pos, dtype=float) for n, j in town.junctions.items()}
     centres: dict[str, np.ndarray] = {}
     arms: dict[str, dict[str, Arm]] = {n: {} for n in town.junctions}
     for road in town.roads:
-        try:
-            pts = _road_centreline(pos[road.start], pos[road.end], road.curvature)
-        except ValueError as err:
-            raise TownError(f"{town.name}: road {road.name}: curvature: {err}") from None
+        pts = _road_centreline(pos[road.start], pos[road.end], road.curvature)
         centres[road.name] = pts
         for here, there, seq, fwd in ((road.start, road.end, pts, True), (road.end, road.start, pts[::-1], False)):
             u = seq[1] - seq[0]
@@ -166,6 +165,11 @@ def build_road_map(town: Town) -> RoadMap:
             lanes_in = road.backward if fwd else road.forward
             arms[here][there] = Arm(here, there, float(np.arctan2(u[1], u[0])), u, left * w, right * w,
                                     lanes_in, lanes_out)
+    return centres, arms
+
+
+def junction_radii(town: Town, arms: dict[str, dict[str, Arm]]) -> dict[str, float]:
+    """How far from its centre each junction trims its roads (m): their lanes start there."""
     radius = {}
     for name, j in town.junctions.items():
         widest = max(max(a.extent_left, a.extent_right) for a in arms[name].values())
@@ -178,6 +182,14 @@ def build_road_map(town: Town) -> RoadMap:
             radius[name] = j.radius + widest + SHOULDER + town.sidewalk_width
         else:
             radius[name] = widest + SHOULDER + town.sidewalk_width + CROSSWALK_WIDTH
+    return radius
+
+
+def build_road_map(town: Town) -> RoadMap:
+    w = town.lane_width
+    pos = {n: np.array(j.pos, dtype=float) for n, j in town.junctions.items()}
+    centres, arms = road_arms(town)
+    radius = junction_radii(town, arms)
 
     network = RoadNetwork()
     lanes: dict[LaneIndex, PolylineLane] = {}
