@@ -89,6 +89,8 @@ TOLERANCES: dict[str, Tolerance] = {
     "vehicle_collision_per_km": Tolerance(1e-6, unit="/km"),
     "pedestrian_collision_per_km": Tolerance(1e-6, unit="/km"),
     "bev_iou": Tolerance(1e-6, 1e-4, "IoU"),  # decoded while driving, in specs with eval.bev_iou
+    # skills, in specs with a skills key (--verify): instances passed, a count of deterministic drives
+    "passes": Tolerance(0, unit="instances"),
 }
 
 

@@ -1,4 +1,4 @@
-"""Run an experiment spec: collect -> train -> evaluate -> aggregate -> render.
+"""Run an experiment spec: collect -> train -> evaluate -> skills -> aggregate -> render.
 
 python -m benchmark.run ablations/latent_dim.yaml [--profile ci|small|paper]
     [--launcher local|debug|slurm] [--seeds 0,1,2] [--variants mile,no_kl] [--results DIR] [--tables DIR]
@@ -199,6 +199,11 @@ def describe(plan, costs: dict, max_parallel: int, cores: int | None = None) -> 
         towns = ", ".join(f"{s['town']} routes {','.join(map(str, s['routes']))}" for s in first["settings"])
         weathers = sorted({u.payload["weather"] for u in ev})
         lines.append(f"  evaluation: {towns}; weathers {', '.join(weathers)}")
+    if plan.units["skills"]:
+        suite = spec.skills
+        each = f"the first {suite.instances}" if suite.instances else "all"
+        lines.append(f"  skills: {', '.join(suite.skills) or 'every shipped skill'}, {each} instances of each, "
+                     f"for {len(plan.units['skills'])} model(s) and privileged row(s)")
     lines.append(f"  {'stage':>9} {'units':>6} {'cached':>7} {'to run':>7} {'est. cost':>10}  priced by")
     total, wall, at_once = 0.0, 0.0, {}
     for stage, c in costs.items():
@@ -256,20 +261,23 @@ def written(paths: list[Path]) -> str:
 
 
 def render(plan, results: Path, out: Path, partial: bool) -> int:
-    """Aggregate and render; refuses (1) when evaluations are missing, unless `partial`."""
-    from benchmark.report.frame import frame_from_records, routes_from_records
+    """Aggregate and render; refuses (1) when evaluations or skills units are missing, unless `partial`."""
+    from benchmark.report.frame import frame_from_records, routes_from_records, skills_from_records
     from benchmark.report.outputs import render_spec
     from benchmark.specs.paths import REFERENCE_DIR
 
     frame, missing = frame_from_records(plan, results)
+    skills, skills_missing = skills_from_records(plan, results)
+    missing += skills_missing
     if missing and not partial:
-        print(f"not rendering {plan.spec.spec}: {len(missing)} evaluation(s) missing, e.g. "
+        print(f"not rendering {plan.spec.spec}: {len(missing)} evaluation(s) or skills unit(s) missing, e.g. "
               + "; ".join(missing[:5]) + " (rerun, or --partial to render what there is)", file=sys.stderr)
         return 1
     if frame.empty:
         print("nothing to render", file=sys.stderr)
         return 1
-    paths = render_spec(plan.spec, frame, out, REFERENCE_DIR, routes_from_records(plan, results), plan.profile)
+    paths = render_spec(plan.spec, frame, out, REFERENCE_DIR, routes_from_records(plan, results), plan.profile,
+                        skills)
     print(f"wrote {len(paths)} files to {out}/: {written(paths)}")
     return 0
 

@@ -156,12 +156,19 @@ def test_the_local_launcher_gives_the_debug_launchers_results(tmp_path):
 
 
 def test_the_local_launcher_runs_no_more_trainings_than_the_cores_hold():
-    """2-thread trainings run one at a time on 2 cores, two at a time on 4; 1-thread evaluations two
-    at a time on 2 cores; never more than --max-parallel."""
+    """The runner's 1-thread trainings at small run two at a time on 2 cores; 2-thread ones one at a
+    time on 2 cores, two at a time on 4; 1-thread evaluations two at a time on 2 cores; never more
+    than --max-parallel."""
+    from dataclasses import replace
+
     plan = expand(load_spec(Path(__file__).parent.parent / "ablations" / "baselines.yaml"), "small", (0,))
     train, evaluate = plan.units["train"], plan.units["evaluate"]
-    assert {u.payload["config"]["train"]["threads"] for u in train} == {2}
-    assert [jobs_at_once(train, 2, cores) for cores in (1, 2, 3, 4)] == [1, 1, 1, 2]
+    assert {u.payload["config"]["train"]["threads"] for u in train} == {1}
+    assert [jobs_at_once(train, 2, cores) for cores in (1, 2, 3, 4)] == [1, 2, 2, 2]
+    two = [replace(u, payload={**u.payload, "config": {**u.payload["config"],
+                                                       "train": {**u.payload["config"]["train"], "threads": 2}}})
+           for u in train]
+    assert [jobs_at_once(two, 2, cores) for cores in (1, 2, 3, 4)] == [1, 1, 1, 2]
     assert [jobs_at_once(evaluate, p, 2) for p in (1, 2, 8)] == [1, 2, 2]
 
 

@@ -3,6 +3,7 @@ scored like the package's rows, and refused with one line when it breaks the pro
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -55,7 +56,7 @@ def test_an_agent_that_breaks_the_protocol_exits_2_naming_what(tmp_path, capsys,
 def test_a_users_agent_and_model_are_rows_of_a_table_beside_mile(tmp_path, monkeypatch):
     """A copy of Table 1's spec, cut to MILE, the user's agent by module name, the user's model
     (examples/tiny_cnn.py, its config on MILE_BENCH_CONFIG_PATH), trained and driven by the runner,
-    and the expert."""
+    and the expert; its skills table cut to one instance of one skill."""
     monkeypatch.setenv("MILE_BENCH_CACHE", str(tmp_path / "cache"))
     monkeypatch.setenv("MILE_BENCH_CONFIG_PATH", str(REPO / "examples" / "conf"))
     monkeypatch.syspath_prepend(str(REPO))
@@ -68,16 +69,20 @@ def test_a_users_agent_and_model_are_rows_of_a_table_beside_mile(tmp_path, monke
                         {"name": "expert", "label": "Expert", "agent": "expert"}]
     spec["seeds"] = [0]
     spec["eval"]["settings"] = [{"town": "Town05", "routes": [0]}]
+    spec["skills"] = {"skills": ["stop_red"], "instances": 1}
+    spec["render"].append({"kind": "skills", "name": "table1_skills"})
     path = tmp_path / "mine.yaml"
     path.write_text(yaml.safe_dump(spec))
     assert run_main([str(path), "--profile", "ci", "--launcher", "debug", "--results", str(tmp_path / "results"),
                      "--tables", str(tmp_path / "tables"), "--video", str(tmp_path / "videos")]) == 0
     clips = list((tmp_path / "videos").rglob("*.mp4"))  # the failed routes of the units that ran
     assert clips and all(c.parent.parent == tmp_path / "videos" for c in clips)
-    table = next((tmp_path / "tables").glob("*/ci/*.md")).read_text()
+    table = (tmp_path / "tables" / "baselines" / "ci" / "table1.md").read_text()
+    skills = (tmp_path / "tables" / "baselines" / "ci" / "table1_skills.md").read_text()
     for label in ("Red brake (user)", "Tiny CNN (user)"):
         rows = [line for line in table.splitlines() if line.startswith(f"| {label}")]
         assert len(rows) == 2  # in the table and in its per-route statistics, with its difference to MILE
+        assert re.search(rf"^\| {re.escape(label)} \| [\d.]+ \| [01]/1, ", skills, re.M), skills
     assert "MILE" in table and "Expert" in table
 
 

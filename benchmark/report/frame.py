@@ -1,7 +1,8 @@
 """A plan's evaluation records as tables: `frame_from_records`, a row per (variant, seed, mode,
 imagination ratio), the metrics averaged over the weathers (each weather drives the same routes,
 so this is the mean over all routes driven, as the paper reports); `routes_from_records`, a row
-per route driven, for the per-route statistics (benchmark.report.bootstrap)."""
+per route driven, for the per-route statistics (benchmark.report.bootstrap); `skills_from_records`,
+a row per skill of each skills unit (benchmark.report.skills_table)."""
 
 from __future__ import annotations
 
@@ -9,18 +10,23 @@ from pathlib import Path
 
 import pandas as pd
 
-from benchmark.specs.plan import Plan
+from benchmark.specs.plan import Plan, Unit
 from benchmark.specs.records import read_json
 
 KEYS = ["variant", "seed", "mode", "imagination_ratio"]
+SKILL_COLUMNS = ["variant", "seed", "skill", "passes", "n", "act_median"]
+
+
+def _record(results: Path, unit: Unit) -> dict | None:
+    """The unit's finished record, None when it has no current result."""
+    record = read_json(results / f"{unit.id}.json")
+    return record if record is not None and record.get("status") == "done" and record.get("hash") == unit.key else None
 
 
 def _evaluations(plan: Plan, results: Path):
     """(unit, its row keys, its record or None when it has no current result) per evaluation unit."""
     for unit in plan.units["evaluate"]:
-        record = read_json(results / f"{unit.id}.json")
-        if record is None or record.get("status") != "done" or record.get("hash") != unit.key:
-            record = None
+        record = _record(results, unit)
         p = unit.payload
         keys = {"variant": p["variant"], "seed": p["seed"], "mode": p["mode"] or "privileged",
                 "imagination_ratio": p["imagination_ratio"]}
@@ -53,3 +59,17 @@ def routes_from_records(plan: Plan, results: Path) -> pd.DataFrame:
                          "repeat": route.get("repeat", 0),
                          **{k: v for k, v in route.items() if isinstance(v, (int, float)) and k != "seed"}})
     return pd.DataFrame(rows)
+
+
+def skills_from_records(plan: Plan, results: Path) -> tuple[pd.DataFrame, list[str]]:
+    """(one row per variant, seed and skill: passes, n and the median time to act over the instances
+    that passed, in the records' order; names of the skills units without a result)."""
+    rows, missing = [], []
+    for unit in plan.units["skills"]:
+        record = _record(results, unit)
+        if record is None:
+            missing.append(unit.name)
+            continue
+        rows += [{"variant": unit.payload["variant"], "seed": unit.payload["seed"], "skill": row["name"],
+                  "passes": row["passes"], "n": row["n"], "act_median": row["act_median"]} for row in record["skills"]]
+    return pd.DataFrame(rows, columns=SKILL_COLUMNS), missing

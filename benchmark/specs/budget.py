@@ -1,5 +1,5 @@
 """A run within a time budget, depth first: each model is trained and driven through all its
-evaluations before the next starts, a spec's rows in order with all their seeds, so that whatever
+evaluations (and its skills) before the next starts, a spec's rows in order with all their seeds, so that whatever
 the budget allows leaves whole models' records to commit. Models go in waves of as many as run at
 once (two 1-thread trainings on 2 cores); a wave starts only when its measured cost fits in what
 is left, so the run stops before the budget, never in a unit. A rerun, here or on another machine
@@ -20,6 +20,7 @@ from benchmark.specs.runner import StageReport, run_plan, statuses
 from benchmark.specs.units import Context
 
 UNITS = {"s": 1, "m": 60, "h": 3600}
+OWN = STAGES[1:]  # a model's own units: every stage after the collections, which models share
 
 
 def parse_budget(text: str) -> float:
@@ -32,7 +33,8 @@ def parse_budget(text: str) -> float:
 
 @dataclass
 class Model:
-    """A spec row's seed: its training (none for a privileged row) and its evaluations."""
+    """A spec row's seed: its training (none for a privileged row), its evaluations and its skills
+    unit (a privileged row's with its first seed)."""
     name: str
     units: list[Unit]
 
@@ -43,7 +45,7 @@ def models(plan: Plan) -> list[Model]:
     for variant in plan.spec.variants:
         seeds = sorted({u.payload["seed"] for u in plan.units["evaluate"] if u.payload["variant"] == variant.name})
         for seed in seeds:
-            units = [u for stage in ("train", "evaluate") for u in plan.units[stage]
+            units = [u for stage in OWN for u in plan.units[stage]
                      if u.payload.get("variant") == variant.name and u.payload.get("seed") == seed]
             out.append(Model(f"{variant.name} seed {seed}", units))
     return out
@@ -53,17 +55,16 @@ def subplan(plan: Plan, chosen: list[Model]) -> Plan:
     """The plan of `chosen` models, with the collections their trainings need."""
     units = [u for m in chosen for u in m.units]
     needs = {dep for u in units for dep in u.after}
-    return Plan(plan.spec, plan.profile, {
-        "collect": [u for u in plan.units["collect"] if u.id in needs],
-        "train": [u for u in units if u.stage == "train"],
-        "evaluate": [u for u in units if u.stage == "evaluate"]})
+    return Plan(plan.spec, plan.profile, {"collect": [u for u in plan.units["collect"] if u.id in needs],
+                                          **{stage: [u for u in units if u.stage == stage] for stage in OWN}})
 
 
 def wave_seconds(plan: Plan, todo: set[str], costs: CostModel, at_once: int) -> float:
     """Wall seconds of a wave: its collections, its trainings side by side, then its evaluations
-    `at_once` at a time."""
+    and skills units `at_once` at a time."""
     seconds = {stage: [costs.seconds(u)[0] for u in plan.units[stage] if u.id in todo] for stage in STAGES}
-    return sum(seconds["collect"]) + max(seconds["train"], default=0.0) + sum(seconds["evaluate"]) / at_once
+    return (sum(seconds["collect"]) + max(seconds["train"], default=0.0)
+            + (sum(seconds["evaluate"]) + sum(seconds["skills"])) / at_once)
 
 
 def run_budgeted(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: int, budget: float,

@@ -1,9 +1,10 @@
 """What a unit costs, from the wall times of the records already made: the same unit's own record
 first (a unit run again with --force), else the median over records of the same kind on the same
 profile (a training per step of the same model config and camera size, then of the same config at
-other camera sizes by its pixels, then of the same model; an evaluation per
-route of the same agent; a collection per frame), else the profile's cost figure
-(benchmark/conf/profile). The records are every spec's under the results folder, so a spec never
+other camera sizes by its pixels, then of the same model; an evaluation per route of the same agent;
+a skills unit per instance of the same agent; a collection per frame), else the profile's cost
+figure (benchmark/conf/profile; for a skills unit SKILL_INSTANCE_S, as the profiles' figures are part
+of the ci training keys). The records are every spec's under the results folder, so a spec never
 run before is priced by what its models cost in the others (a record another spec copied counts
 once). Records made on this machine's CPU (as their `kernels.cpu` names it) price first: one small
 MILE training took 2.5x longer on one 2-core machine than on another (docs/speed.md)."""
@@ -18,9 +19,13 @@ from pathlib import Path
 
 from benchmark.specs.plan import Unit
 from benchmark.specs.records import read_json
+from benchmark.specs.skill_files import instance_count
 
 SOURCES = ("record", "similar", "profile")  # the unit's own record, records of its kind, the profile figure
 FOUND_S = 1e-3  # seconds per frame under which a collection found its data in the cache (a frame takes ms)
+# seconds per skill instance where no skills record of the agent exists: small's expert drives one in
+# 0.18 s, a camera agent in 0.6 s (docs/speed.md); a learned model's forward passes cost more
+SKILL_INSTANCE_S = 1.0
 
 
 def _model_key(config: dict) -> str:
@@ -58,6 +63,11 @@ def _routes(payload: dict) -> int:
     return sum(len(s["routes"]) for s in payload.get("settings", [])) * payload.get("repeats", 1)
 
 
+def _instances(payload: dict) -> int:
+    """Instances a skills unit drives: the first `instances` of each of its skills."""
+    return instance_count(tuple(payload["skills"]), payload["instances"])
+
+
 def _frames(payload: dict) -> int:
     data = payload["config"]["data"]
     return data["episodes"] * data["frames"]
@@ -74,6 +84,7 @@ class CostModel:
         default_factory=lambda: defaultdict(lambda: defaultdict(list)))
     per_step_name: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model name
     per_route: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # agent
+    per_instance: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # agent: skills
     per_frame: list[float] = field(default_factory=list)
     agents: dict[str, str] = field(default_factory=dict)  # train key -> model name
     here: CostModel | None = None  # the same, from the records made on this CPU alone
@@ -113,6 +124,8 @@ class CostModel:
                 model.per_step_name[config["model"]["name"]].append(seconds / training_steps(config))
             elif r["stage"] == "evaluate" and _routes(payload):
                 model.per_route[model.agent(payload)].append(seconds / _routes(payload))
+            elif r["stage"] == "skills" and (r.get("metrics") or {}).get("instances"):
+                model.per_instance[model.agent(payload)].append(seconds / r["metrics"]["instances"])
             elif r["stage"] == "collect":
                 model.per_frame.append(seconds / _frames(payload))
         return model
@@ -123,7 +136,7 @@ class CostModel:
             self.agents.setdefault(unit.key, unit.payload["config"]["model"]["name"])
 
     def agent(self, payload: dict) -> str:
-        """An evaluation's agent: its trained model's name, or its privileged row's."""
+        """An evaluation's or a skills unit's agent: its trained model's name, or its privileged row's."""
         return self.agents.get(payload["train"], "?") if "train" in payload else payload.get("agent", "?")
 
     def seconds(self, unit: Unit) -> tuple[float, str]:
@@ -148,6 +161,10 @@ class CostModel:
             if self.per_route.get(self.agent(p)):
                 return statistics.median(self.per_route[self.agent(p)]) * routes, "similar"
             return self.profile_cost["route"] * routes, "profile"
+        if unit.stage == "skills":
+            if self.per_instance.get(self.agent(p)):
+                return statistics.median(self.per_instance[self.agent(p)]) * _instances(p), "similar"
+            return SKILL_INSTANCE_S * _instances(p), "profile"
         if self.per_frame:
             return statistics.median(self.per_frame) * _frames(p), "similar"
         return self.profile_cost[unit.stage], "profile"

@@ -1,11 +1,13 @@
 """A spec expanded into units of work, each named by the hash of what determines its result.
 
 Stages: collect (one unit per distinct data config, shared by every variant that uses it) ->
-train (variant x seed) -> evaluate (model x weather x deployment mode x imagination ratio).
+train (variant x seed) -> evaluate (model x weather x deployment mode x imagination ratio) ->
+skills (where the spec asks for them: the skills suite, one unit per trained model and one per
+privileged row, whose suite has no seed of its own: its instances fix their worlds).
 A train unit's hash is that of its resolved config (minus where things are written) and of its data
 set's key, so every spec that trains the same model on the same data shares one checkpoint, and a
-new data version (a dataclass default, not a config key) retrains; an evaluation unit's hash also covers
-the checkpoint's contents (a cache keyed by arguments alone goes stale when a model changes, as
+new data version (a dataclass default, not a config key) retrains; an evaluation's or a skills unit's hash
+also covers the checkpoint's contents (a cache keyed by arguments alone goes stale when a model changes, as
 lm-evaluation-harness's request cache did).
 """
 
@@ -24,6 +26,7 @@ from benchmark.metrics import SCORING_VERSION
 from benchmark.profiles import profile_from
 from benchmark.sim.town import TownError
 from benchmark.specs.schema import Spec, SpecError, Variant
+from benchmark.specs.skill_files import texts
 
 NOT_HASHED = ("out", "data_root", "launcher")  # where and how a unit runs, not what it computes
 # Where kernels are native, floats already differ between CPUs: the thread count is how a training
@@ -33,7 +36,7 @@ NOT_HASHED = ("out", "data_root", "launcher")  # where and how a unit runs, not 
 # prices by) are no part of what trains either. Portable kernels (ci) keep both hashed, so the keys of
 # the regression reference hold.
 RUN_THREADS = 1
-STAGES = ("collect", "train", "evaluate")
+STAGES = ("collect", "train", "evaluate", "skills")
 
 
 def digest(data: Any) -> str:
@@ -42,7 +45,7 @@ def digest(data: Any) -> str:
 
 @dataclass(frozen=True)
 class Unit:
-    stage: str  # collect | train | evaluate
+    stage: str  # collect | train | evaluate | skills
     key: str  # stage-unique hash
     name: str  # readable: "train no_3d seed 1"
     payload: dict = field(default_factory=dict)  # what the stage function needs, JSON-able
@@ -106,9 +109,11 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
     drives = profile_from(base)
     driving = {k: v for k, v in (("batch", drives.eval_batch), ("repeats", drives.eval_repeats)) if v != 1}
     driving["scoring"] = SCORING_VERSION
+    suite = _suite(spec, profile, driving)
     collect: dict[str, Unit] = {}
     train: list[Unit] = []
     evaluate: list[Unit] = []
+    skills: list[Unit] = []
     for variant in spec.variants:
         for seed in seeds:
             if variant.agent != "model":
@@ -118,6 +123,11 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
                           **({"kwargs": dict(variant.agent_kwargs)} if variant.agent_kwargs else {})}
                     evaluate.append(Unit("evaluate", digest(ev), f"evaluate {variant.name} seed {seed} {weather}",
                                          {**ev, "variant": variant.name}))
+                if suite is not None and seed == seeds[0]:
+                    sk = {"agent": variant.agent, **suite,
+                          **({"kwargs": dict(variant.agent_kwargs)} if variant.agent_kwargs else {})}
+                    skills.append(Unit("skills", digest(sk), f"skills {variant.name}",
+                                       {**sk, "variant": variant.name, "seed": seed}))
                 continue
             cfg = resolved(spec, variant, profile, seed)
             config = OmegaConf.to_container(cfg, resolve=True)
@@ -138,7 +148,23 @@ def expand(spec: Spec, profile: str, seeds: tuple[int, ...] | None = None) -> Pl
                         evaluate.append(Unit("evaluate", digest(ev),
                                              f"evaluate {variant.name} seed {seed} {mode} r={ratio:g} {weather}",
                                              {**ev, "variant": variant.name}, (f"train-{key}",)))
-    return Plan(spec, profile, {"collect": list(collect.values()), "train": train, "evaluate": evaluate})
+            if suite is not None:
+                sk = {"train": key, **suite, "seed": seed}
+                skills.append(Unit("skills", digest(sk), f"skills {variant.name} seed {seed}",
+                                   {**sk, "variant": variant.name}, (f"train-{key}",)))
+    return Plan(spec, profile, {"collect": list(collect.values()), "train": train, "evaluate": evaluate,
+                                "skills": skills})
+
+
+def _suite(spec: Spec, profile: str, driving: dict) -> dict | None:
+    """What a skills unit drives, beside its agent: the skills (empty: every shipped one), the
+    instances of each (None: all), the skill files' text, the profile, the batch and the scoring
+    rules; None without the spec's skills key."""
+    if spec.skills is None:
+        return None
+    names = list(spec.skills.skills)
+    return {"skills": names, "instances": spec.skills.instances, "files": digest(texts(names)), "profile": profile,
+            **{k: v for k, v in driving.items() if k != "repeats"}}
 
 
 def _sets_threads(overrides: tuple[str, ...]) -> bool:

@@ -1,4 +1,4 @@
-"""The runner: a plan's stages in order (collect -> train -> evaluate), each stage's units
+"""The runner: a plan's stages in order (collect -> train -> evaluate -> skills), each stage's units
 through a launcher, skipping the units whose records are current. A killed run loses at most
 the unit in flight (and training resumes from its last checkpoint); a failed unit is shown at
 the end and blocks only the units that need it.
@@ -15,7 +15,7 @@ from benchmark.specs.costs import SOURCES, CostModel
 from benchmark.specs.launchers import LauncherConfig, launch
 from benchmark.specs.plan import STAGES, Plan, Unit, run_dir
 from benchmark.specs.records import read_json
-from benchmark.specs.units import Context, adopt, is_current, shared_record
+from benchmark.specs.units import DRIVES, Context, adopt, is_current, shared_record
 
 
 @dataclass
@@ -43,9 +43,10 @@ def status(unit: Unit, ctx: Context, rerun_failed: bool) -> str:
 
 def statuses(plan: Plan, ctx: Context, rerun_failed: bool = False) -> dict[str, str]:
     """Unit id -> status. A cached training whose checkpoint is not in the cache (its record came
-    with the repository) runs again only when an evaluation still to run needs its weights."""
+    with the repository) runs again only when an evaluation or a skills unit still to run needs its
+    weights."""
     out = {u.id: status(u, ctx, rerun_failed) for u in plan.all()}
-    needed = {f"train-{u.payload['train']}" for u in plan.units["evaluate"]
+    needed = {f"train-{u.payload['train']}" for stage in DRIVES for u in plan.units[stage]
               if out[u.id] == "todo" and "train" in u.payload}
     for unit in plan.units["train"]:
         weights = run_dir(Path(ctx.cache), unit.key) / "checkpoint.pt"

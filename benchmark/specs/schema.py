@@ -8,7 +8,8 @@ key names the allowed ones, a bad value says what is allowed (SpecError, exit co
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+import typing
+from dataclasses import MISSING, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ from benchmark.config import ConfigError, build, read_yaml
 from benchmark.evaluate.modes import MODES
 from benchmark.evaluate.user_agents import AgentError, is_import_path, load_class
 from benchmark.sim.expert import AGENTS as PRIVILEGED
-from benchmark.sim.town import TownError, unknown
+from benchmark.sim.town import TownError, repeated_key, unknown
 from benchmark.sim.weather import TEST_WEATHERS, TRAIN_WEATHERS, WEATHERS
 
 # metric key -> (the paper's column header, higher is better)
@@ -32,7 +33,7 @@ METRICS: dict[str, tuple[str, bool]] = {
     "vehicle_collision_per_km": ("Vehicle collisions /km", False),
     "pedestrian_collision_per_km": ("Pedestrian collisions /km", False),
 }
-RENDER_KINDS = ("table", "bars", "lines", "breakdown")
+RENDER_KINDS = ("table", "bars", "lines", "breakdown", "skills")
 ROW_KEYS = ("variant", "mode", "imagination_ratio")  # what a row of a table or an axis of a plot can be
 
 
@@ -73,8 +74,15 @@ class EvalSettings:
 
 
 @dataclass(frozen=True)
+class SkillSettings:
+    """The skills suite (benchmark/skills, docs/skills.md) driven by each model and privileged row."""
+    skills: tuple[str, ...] = ()  # shipped skill names; empty: every shipped skill
+    instances: int | None = None  # the first N instances of each skill; None: all
+
+
+@dataclass(frozen=True)
 class Render:
-    kind: str  # table | bars | lines | breakdown
+    kind: str  # table | bars | lines | breakdown | skills
     name: str  # file stem under paper_tables/<spec>/<profile>/
     reference: str | None = None  # paper_tables/reference/<reference>.json
     rows: tuple[str, ...] = ("variant",)  # table: the keys a row is grouped by
@@ -97,6 +105,7 @@ class Spec:
     description: str = ""
     seeds: tuple[int, ...] = (0, 1, 2)
     eval: EvalSettings = field(default_factory=EvalSettings)
+    skills: SkillSettings | None = None  # None: no skills units
 
     @property
     def learned(self) -> tuple[Variant, ...]:
@@ -111,6 +120,9 @@ def load_spec(path: str | Path) -> Spec:
     if not path.is_file():
         raise SpecError(f"{path}: a folder, not a spec file (the paper's specs: ablations/*.yaml)")
     data = read_yaml(path, SpecError, str(path))
+    twice = repeated_key(path.read_text())
+    if twice:
+        raise SpecError(f"{path}: {twice}: given twice; each key once")
     try:
         return validate(_normalise(data))
     except (ConfigError, TownError, SpecError) as err:
@@ -140,7 +152,28 @@ def _normalise(data: Any) -> Any:
     return data
 
 
+def _required(cls: type, data: Any, where: str) -> None:
+    """A mapping where a spec's dataclass is, with every key it has no default for, at every level:
+    config.build would stop at a missing key with a bare TypeError, and pass a null on as None."""
+    if not isinstance(data, dict):
+        raise SpecError(f"{where}: expected a mapping of {', '.join(f.name for f in fields(cls))}, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    for f in fields(cls):
+        if f.name not in data:
+            if f.default is MISSING and f.default_factory is MISSING:
+                raise SpecError(f"{where + ': ' if where else ''}missing key {f.name!r}")
+            continue
+        inner, at = hints[f.name], f"{where}.{f.name}" if where else f.name
+        if is_dataclass(inner):
+            _required(inner, data[f.name], at)
+        elif typing.get_origin(inner) is tuple and is_dataclass(typing.get_args(inner)[0]) \
+                and isinstance(data[f.name], list):
+            for i, item in enumerate(data[f.name]):
+                _required(typing.get_args(inner)[0], item, f"{at}[{i}]")
+
+
 def validate(data: dict) -> Spec:
+    _required(Spec, data, "")
     spec = build(Spec, data, "spec")
     names = [v.name for v in spec.variants]
     if not names:
@@ -176,6 +209,7 @@ def validate(data: dict) -> Spec:
     if len(set(spec.seeds)) != len(spec.seeds) or any(s < 0 for s in spec.seeds):
         raise SpecError(f"seeds: must be distinct non-negative integers, got {list(spec.seeds)}")
     _check_eval(spec.eval)
+    _check_skills(spec)
     for r in spec.render:
         _check_render(r, names)
     if not spec.render:
@@ -236,3 +270,25 @@ def _check_render(r: Render, variants: list[str]) -> None:
             if not any(row.get("variant") == r.relative_to for row in load_reference(r.reference, REFERENCE_DIR)["rows"]):
                 raise SpecError(f"{where}.relative_to: the paper reference {r.reference} has no {r.relative_to} row "
                                 f"to divide its rewards by")
+
+
+def _check_skills(spec: Spec) -> None:
+    """Shipped skill names, at least one instance each, and a skills table only with skills to show."""
+    from benchmark.specs.skill_files import shipped
+
+    if spec.skills is not None:
+        allowed = shipped()
+        for name in spec.skills.skills:
+            if name not in allowed:
+                raise SpecError("skills.skills: " + unknown("skill", name, allowed))
+        if len(set(spec.skills.skills)) != len(spec.skills.skills):
+            raise SpecError(f"skills.skills: each skill once, got {list(spec.skills.skills)}")
+        if spec.skills.instances is not None and spec.skills.instances < 1:
+            raise SpecError(f"skills.instances: {spec.skills.instances} is not allowed; the instances of each skill "
+                            "to drive, 1 or more (omitted: all)")
+    for r in spec.render:
+        if r.kind == "skills" and spec.skills is None:
+            raise SpecError(f"render.{r.name}.kind: a skills table needs the spec's skills key, e.g. "
+                            "skills: {skills: [stop_red, lead_brake], instances: 5}")
+        if r.kind == "skills" and r.reference is not None:
+            raise SpecError(f"render.{r.name}.reference: the paper has no skills table to compare with")

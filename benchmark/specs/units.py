@@ -22,6 +22,7 @@ from benchmark.specs.records import environment, locked, read_json, write_json
 PER_KM = {"red_light": "red_light_per_km", "collision_vehicle": "vehicle_collision_per_km",
           "collision_pedestrian": "pedestrian_collision_per_km"}
 EVALUATION_THREADS = 1  # an evaluation drives one car: more threads only wait on each other
+DRIVES = ("evaluate", "skills")  # the stages that drive a model (its weights in the record) or a privileged agent
 SCORES = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward")
 
 
@@ -42,11 +43,12 @@ class Context:
 
 
 def unit_threads(unit: Unit) -> int:
-    """The torch threads a unit runs with: a training its config's `train.threads`, an evaluation
-    EVALUATION_THREADS; a collection counts one (its workers are processes, which share cores well)."""
+    """The torch threads a unit runs with: a training its config's `train.threads`, an evaluation or
+    a skills unit EVALUATION_THREADS; a collection counts one (its workers are processes, which share
+    cores well)."""
     if unit.stage == "train":
         return int(unit.payload["config"]["train"]["threads"])
-    return EVALUATION_THREADS if unit.stage == "evaluate" else 1
+    return EVALUATION_THREADS if unit.stage in DRIVES else 1
 
 
 def execute(unit: Unit, ctx: Context) -> dict:
@@ -88,14 +90,14 @@ def _outcome(record: dict) -> dict:
 
 
 def is_current(record: dict | None, unit: Unit, ctx: Context) -> bool:
-    """A finished record counts while its hash matches. An evaluation's also needs its checkpoint:
-    the one on disk now when there is one (a retrained model makes its evaluations stale), else
-    the one its training's record names (committed records, whose checkpoints are in another
-    cache). A training's record counts without its checkpoint; the runner retrains it when an
-    evaluation still to run needs the weights (runner.statuses)."""
+    """A finished record counts while its hash matches. An evaluation's or a skills unit's of a
+    trained model also needs its checkpoint: the one on disk now when there is one (a retrained
+    model makes its evaluations stale), else the one its training's record names (committed
+    records, whose checkpoints are in another cache). A training's record counts without its
+    checkpoint; the runner retrains it when a unit still to run needs the weights (runner.statuses)."""
     if record is None or record.get("hash") != unit.key or record.get("status") != "done":
         return False
-    if unit.stage == "evaluate" and "train" in unit.payload:
+    if unit.stage in DRIVES and "train" in unit.payload:
         on_disk = weights_sha256(Path(ctx.cache), unit.payload["train"])
         if on_disk is None:
             on_disk = (read_json(Path(ctx.results) / f"train-{unit.payload['train']}.json") or {}).get("weights_sha256")
@@ -247,4 +249,36 @@ def _brief(route: dict) -> dict:
     return {k: route[k] for k in keep if k in route}
 
 
-STAGES = {"collect": _collect, "train": _train, "evaluate": _evaluate}
+def _skills(unit: Unit, ctx: Context) -> dict:
+    """The skills suite (benchmark.skills.run_skills) for a trained model, in its checkpoint's
+    profile, or for a privileged or user's agent: per skill its row (passes / n, the Wilson
+    interval, the median time to act...), and per instance what it did, without its wall time."""
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    import torch
+    from omegaconf import OmegaConf
+
+    from benchmark.profiles import get_profile
+    from benchmark.skills import run_skills
+
+    torch.set_num_threads(EVALUATION_THREADS)
+    p = unit.payload
+    extra, checkpoint = {}, None
+    if "train" in p:
+        cache = Path(ctx.cache)
+        checkpoint = run_dir(cache, p["train"])
+        extra["weights_sha256"] = weights_sha256(cache, p["train"])
+        agent = OmegaConf.load(checkpoint / "config.yaml").model.name
+    else:
+        agent = p["agent"]
+        kernels.use(get_profile(p["profile"]).kernels)  # as an evaluation's: the record says the plan's kernels
+    result = run_skills(agent, str(checkpoint) if checkpoint else None, p["profile"], p["skills"] or None,
+                        p["instances"], p.get("kwargs"), p.get("batch", 1))
+    rows = result["skills"]
+    passes, n = sum(r["passes"] for r in rows), sum(r["n"] for r in rows)
+    return {"metrics": {"passes": passes, "instances": n, "pass_rate": passes / n if n else 0.0},
+            "skills": rows, "instances": [{k: v for k, v in r.items() if k not in ("wall_seconds", "video")}
+                                          for r in result["instances"]],
+            "agent_steps": result["agent_steps"], **extra}
+
+
+STAGES = {"collect": _collect, "train": _train, "evaluate": _evaluate, "skills": _skills}
