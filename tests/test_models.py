@@ -106,8 +106,25 @@ def test_sigma_and_observation_dropout_frequency():
     assert not rssm(torch.randn(T, B, 12), torch.randn(T, B, 2), dropout=False).dropped.any()
 
 
+@pytest.mark.parametrize("spatial", [None, (4, 3, 3)])
+def test_the_posterior_starts_at_the_sigma_asked_for(spatial):
+    """posterior_sigma_init sets the posterior's sigma at initialisation (the prior keeps the
+    paper's 1.1 +- the inputs' spread); off (None), the paper's initialisation."""
+    torch.manual_seed(0)
+    emb = torch.randn(50, 2, 12) if spatial is None else torch.randn(50, 2, 12, 3, 3)
+    cfg = dict(hidden=16, state=8, action_embedding=4, spatial=spatial)
+    rollout = Rssm(RssmConfig(**cfg, posterior_sigma_init=0.15), embedding=12)(emb, torch.randn(50, 2, 2))
+    assert abs(rollout.posterior.sigma.mean().item() - 0.15) < 0.02
+    assert rollout.prior.sigma.mean().item() > 0.5
+    paper = Rssm(RssmConfig(**cfg), embedding=12)(emb, torch.randn(50, 2, 2))
+    assert paper.posterior.sigma.mean().item() > 0.5
+    with pytest.raises(ConfigError, match="posterior_sigma_init: a sigma between 0.1 and 2.1"):
+        RssmConfig(posterior_sigma_init=0.05)
+
+
 @pytest.mark.parametrize("overrides", [
     [],
+    ["+model.rssm.posterior_sigma_init=0.15"],  # the posterior starts nearly deterministic
     ["model.encoder.lift=false"],  # no 3D lifting
     ["model.recurrent=false", "train.sequence_length=1"],  # single frame
     ["model.losses.kl=0.0"],  # no prior/posterior matching

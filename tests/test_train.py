@@ -4,6 +4,7 @@ each deployment mode drives."""
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -204,12 +205,20 @@ def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, caps
     lines = capsys.readouterr().out.splitlines()
     rows = {line.split()[0]: line.split()[1:] for line in lines[2:7]}
     assert lines[7].startswith("action L1 after each window's first frame: copying")
-    assert lines[8].startswith("lifted features mean")
+    lift = re.search(r"depth entropy ([\d.]+) nats \(uniform ([\d.]+)\)", lines[8])
+    assert lines[8].startswith("lifted features mean") and lift, lines[8]
+    assert 0 < float(lift.group(1)) <= float(lift.group(2)) + 1e-6  # a distribution's entropy: at most log D
     assert set(rows) == {"image", "route_map", "speed", "executed", "(spread)"}
     assert float(rows["image"][2]) > 0.01  # the encoder reads the camera: blanking it moves x_t
     assert float(rows["executed"][2]) == 0  # the previous actions enter the RSSM, not the embedding
     assert float(rows["executed"][0]) > 0  # ... and move the action through it
     assert all(float(v) >= 0 for v in rows["image"] + rows["route_map"] + rows["speed"])
+    channel = re.match(r"stochastic state: posterior sigma ([\d.]+) over a mean that spreads ([\d.]+) between "
+                       r"frames; KL to the prior ([\d.]+) nats a frame; BEV IoU decoded from the sample ([\d.]+), "
+                       r"from the posterior's mean ([\d.]+)$", lines[9])
+    assert channel, lines[9]
+    sigma, spread, kl, *ious = map(float, channel.groups())
+    assert 0.1 <= sigma <= 2.1 and spread > 0 and kl > 0 and all(0 <= v <= 1 for v in ious)
 
 
 def test_light_probe_reads_mile_s_latent_state_at_each_window_s_last_frame(uninterrupted, data_root):

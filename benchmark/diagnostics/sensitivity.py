@@ -8,7 +8,11 @@ run's held-out windows, and the mean change of the acceleration and steering out
 beside their spread over the windows, with the change of the embedding x_t relative to its spread;
 the action L1 of a policy that copies its previous executed action, beside the model's; and, for
 a lifting encoder, the scale of the lifted camera features against the route channels they are
-concatenated with, and the entropy of the depth distribution.
+concatenated with, and the entropy of the depth distribution; and for the RSSM, how much of the
+frame its stochastic state s carries: the posterior's sigma against the spread of its mean over
+the frames, the KL to the prior (the nats a frame adds), and the BEV IoU decoded from the sampled
+state against that from the posterior's mean. A posterior whose mean hardly moves under its own
+noise passes the decoder and the policy a few nats of each frame, whatever the camera path sees.
 """
 
 from __future__ import annotations
@@ -70,12 +74,51 @@ def lift_statistics(model, batch: dict[str, torch.Tensor]) -> dict[str, float] |
         return None
     with torch.no_grad():
         image = batch["image"].flatten(0, 1)
-        features, depth = enc.image(model.normalise(image))
+        features, logits = enc.image(model.normalise(image))
+        depth = logits.softmax(dim=1)  # the image head gives the depth logits (the depth loss reads them)
         lifted = enc.lift_norm(enc.splat(features, depth))
         route = model.route_feature(batch["route_map"].flatten(0, 1))
         entropy = -(depth.float() * depth.float().clamp_min(1e-12).log()).sum(1).mean()
     return {"lifted": float(lifted.abs().mean()), "route": float(route.abs().mean()), "depth_entropy": float(entropy),
             "uniform": math.log(depth.shape[1])}
+
+
+def latent_channel(model, batch: dict[str, torch.Tensor]) -> dict[str, float] | None:
+    """The posterior's mean sigma, the std of its mean over the frames (per dimension, averaged),
+    the KL to the prior in nats a frame, and the BEV IoU (mean over the classes present) decoded
+    from the posterior sample and from its mean; None for a model without an RSSM."""
+    from benchmark.models.losses import gaussian_kl
+    from benchmark.sensors.bev import CLASSES
+    from benchmark.train.loop import bev_iou, count_bev
+
+    if getattr(model, "rssm", None) is None or "bev" not in batch:
+        return None
+    B, T = batch["image"].shape[:2]
+    out = {}
+    with torch.no_grad():
+        emb, route = model.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1),
+                                 batch["speed"].flatten(0, 1))
+        emb_t = emb.view(B, T, *emb.shape[1:]).transpose(0, 1)  # (T, B, E)
+        actions = batch["executed"].transpose(0, 1).float()  # (T, B, 2)
+        for sample in (True, False):
+            torch.manual_seed(0)
+            h, s = model.rssm.initial(B, emb.device)
+            previous, latents, posts, priors = torch.zeros_like(actions[0]), [], [], []
+            for t in range(T):
+                h, s, prior, post = model.rssm.observe_step(h, s, previous, emb_t[t], sample=sample)
+                latents.append(model.latent(h, s))
+                posts.append(post)
+                priors.append(prior)
+                previous = actions[t]
+            latent = torch.stack(latents).transpose(0, 1).flatten(0, 1)  # (B*T, L)
+            inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
+            count_bev(model.heads(latent, route)["bev"]["segmentation"][-1], batch["bev"].flatten(0, 1), inter, union)
+            out["iou_sample" if sample else "iou_mean"] = bev_iou(inter, union)["val_bev_iou"]
+        mu = torch.cat([p.mu for p in posts]).float().flatten(1)  # (T*B, S...)
+        out["sigma"] = float(torch.cat([p.sigma for p in posts]).float().mean())
+        out["mu_spread"] = float(mu.std(0).mean())
+        out["kl"] = float(sum(gaussian_kl(p, q).flatten(1).sum(-1).mean() for p, q in zip(posts, priors)) / T)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -112,6 +155,11 @@ def main(argv: list[str] | None = None) -> int:
     if lift:
         print(f"lifted features mean |.| {lift['lifted']:.4f}, route channels {lift['route']:.4f}; depth entropy "
               f"{lift['depth_entropy']:.2f} nats (uniform {lift['uniform']:.2f})")
+    latent = latent_channel(model, batch)
+    if latent:
+        print(f"stochastic state: posterior sigma {latent['sigma']:.3f} over a mean that spreads {latent['mu_spread']:.3f} "
+              f"between frames; KL to the prior {latent['kl']:.2f} nats a frame; BEV IoU decoded from the sample "
+              f"{latent['iou_sample']:.3f}, from the posterior's mean {latent['iou_mean']:.3f}")
     return 0
 
 

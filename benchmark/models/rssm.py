@@ -10,11 +10,14 @@ States are vectors (B, S) or, for the spatial-latent ablation, grids (B, C, H, W
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import torch
 from torch import nn
+
+from benchmark.config import ConfigError
 
 
 @dataclass(frozen=True)
@@ -24,6 +27,15 @@ class RssmConfig:
     action_embedding: int = 64
     observation_dropout: float = 0.15  # released code; the paper's table says 0.25
     spatial: tuple[int, int, int] | None = None  # (C, H, W): h and s are C x H x W grids
+    # Off the paper (None: its initialisation, sigma 1.1): the posterior's sigma at initialisation, by
+    # the bias of its last layer, set with +model.rssm.posterior_sigma_init=S (0.1 < S < 2.1). With
+    # sigma 1.1 the sampled state starts as noise over a mean that hardly varies between frames.
+    posterior_sigma_init: float | None = None
+
+    def __post_init__(self) -> None:
+        v = self.posterior_sigma_init
+        if v is not None and not 0.1 < v < 2.1:
+            raise ConfigError(f"model.rssm.posterior_sigma_init: a sigma between 0.1 and 2.1 (2 sigmoid + 0.1), got {v}")
 
 
 class Gaussian(NamedTuple):
@@ -34,6 +46,11 @@ class Gaussian(NamedTuple):
 def gaussian(params: torch.Tensor) -> Gaussian:
     mu, raw = params.chunk(2, dim=1)
     return Gaussian(mu, 2 * torch.sigmoid(raw / 2) + 0.1)
+
+
+def sigma_bias(sigma: float) -> float:
+    """The raw value at which `gaussian` gives `sigma`."""
+    return 2 * math.log((sigma - 0.1) / 2 / (1 - (sigma - 0.1) / 2))
 
 
 class Rollout(NamedTuple):
@@ -82,6 +99,10 @@ class Rssm(nn.Module):
             self.gru = ConvGRUCell(c, c)
             self.prior = conv_net(c + a)
             self.posterior = conv_net(c + embedding + a)
+        if cfg.posterior_sigma_init is not None:
+            last = self.posterior[-1]
+            with torch.no_grad():
+                last.bias[last.bias.shape[0] // 2:] = sigma_bias(cfg.posterior_sigma_init)
 
     def initial(self, batch: int, device: torch.device) -> tuple[torch.Tensor, torch.Tensor]:
         """Zero (h, s), the state before the first frame."""
