@@ -102,22 +102,15 @@ def latent_channel(model, batch: dict[str, torch.Tensor]) -> dict[str, float] | 
         actions = batch["executed"].transpose(0, 1).float()  # (T, B, 2)
         for sample in (True, False):
             torch.manual_seed(0)
-            h, s = model.rssm.initial(B, emb.device)
-            previous, latents, posts, priors = torch.zeros_like(actions[0]), [], [], []
-            for t in range(T):
-                h, s, prior, post = model.rssm.observe_step(h, s, previous, emb_t[t], sample=sample)
-                latents.append(model.latent(h, s))
-                posts.append(post)
-                priors.append(prior)
-                previous = actions[t]
-            latent = torch.stack(latents).transpose(0, 1).flatten(0, 1)  # (B*T, L)
+            rollout = model.rssm(emb_t, actions, sample=sample)
+            latent = model.latent(rollout.h, rollout.s).transpose(0, 1).flatten(0, 1)  # (B*T, L)
             inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
             count_bev(model.heads(latent, route)["bev"]["segmentation"][-1], batch["bev"].flatten(0, 1), inter, union)
             out["iou_sample" if sample else "iou_mean"] = bev_iou(inter, union)["val_bev_iou"]
-        mu = torch.cat([p.mu for p in posts]).float().flatten(1)  # (T*B, S...)
-        out["sigma"] = float(torch.cat([p.sigma for p in posts]).float().mean())
-        out["mu_spread"] = float(mu.std(0).mean())
-        out["kl"] = float(sum(gaussian_kl(p, q).flatten(1).sum(-1).mean() for p, q in zip(posts, priors)) / T)
+        post, prior = rollout.posterior, rollout.prior  # (T, B, S...) of the mean's rollout, the loop's last
+        out["sigma"] = float(post.sigma.float().mean())
+        out["mu_spread"] = float(post.mu.float().flatten(0, 1).flatten(1).std(0).mean())
+        out["kl"] = float(gaussian_kl(post, prior).float().flatten(2).sum(-1).mean())
     return out
 
 

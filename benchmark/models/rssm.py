@@ -134,15 +134,17 @@ class Rssm(nn.Module):
         s = posterior.mu + posterior.sigma * torch.randn_like(posterior.mu) if sample else posterior.mu
         return h, s, prior, posterior
 
-    def forward(self, embeddings: torch.Tensor, actions: torch.Tensor, dropout: bool = False) -> Rollout:
+    def forward(self, embeddings: torch.Tensor, actions: torch.Tensor, dropout: bool = False,
+                sample: bool = True) -> Rollout:
         """Observe a sequence. embeddings (T, B, E), actions (T, B, 2): actions[t] is the action taken
-        at t, so step t transitions with actions[t-1] (zero at t = 0)."""
+        at t, so step t transitions with actions[t-1] (zero at t = 0); `sample=False` takes the
+        posterior's mean at every step (a probe of what the mean holds)."""
         T, B = embeddings.shape[:2]
         h, s = self.initial(B, embeddings.device)
         previous = torch.zeros_like(actions[0])
         hs, ss, priors, posts, dropped = [], [], [], [], []
         for t in range(T):
-            h, s_post, prior, post = self.observe_step(h, s, previous, embeddings[t])
+            h, s_post, prior, post = self.observe_step(h, s, previous, embeddings[t], sample)
             drop = dropout and t > 0 and bool(torch.rand(()) < self.cfg.observation_dropout)
             s = prior.mu + prior.sigma * torch.randn_like(prior.mu) if drop else s_post
             hs.append(h)

@@ -49,6 +49,15 @@ def frame_from_records(plan: Plan, results: Path) -> tuple[pd.DataFrame, list[st
     return frame, missing
 
 
+def evaluations_from_records(plan: Plan, results: Path) -> pd.DataFrame:
+    """One row per finished evaluation (model and weather): KEYS, its weather and its metrics, among
+    them the per-km rates by the scoring rules' convention (a route's record keeps no route progress
+    to recompute them per route)."""
+    rows = [{**keys, "weather": unit.payload["weather"], **record["metrics"]}
+            for unit, keys, record in _evaluations(plan, results) if record is not None]
+    return pd.DataFrame(rows)
+
+
 def routes_from_records(plan: Plan, results: Path) -> pd.DataFrame:
     """One row per route driven: KEYS, town, route, weather, repeat (0: each route is driven once
     per evaluation) and the route's scores."""

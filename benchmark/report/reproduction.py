@@ -16,7 +16,6 @@ the page differs from what the records give (a test runs it).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from collections.abc import Callable
@@ -26,10 +25,10 @@ from pathlib import Path
 import pandas as pd
 
 from benchmark.report.bootstrap import n_text, row_statistics
-from benchmark.report.frame import frame_from_records, routes_from_records
+from benchmark.report.frame import evaluations_from_records, routes_from_records
+from benchmark.report.reference import load_reference
 from benchmark.specs.paths import REFERENCE_DIR, SPECS_DIR
 from benchmark.specs.plan import expand
-from benchmark.specs.records import read_json
 from benchmark.specs.schema import load_spec
 
 REPRODUCED, CONTRADICTED, UNTOLD, MISSING = "reproduced", "contradicted", "not told apart at this n", "no records"
@@ -70,6 +69,17 @@ class Comparison:
                 f"(n = {self.n})")
 
 
+def _compared(text: str, paper: float, match: pd.DataFrame | None, expect: int) -> Comparison:
+    """The comparison of the row_statistics row `match` (its paired difference to its reference);
+    one with no records where there is none."""
+    if match is None or match.empty or math.isnan(match.iloc[0]["diff"]):
+        return Comparison(text, paper, math.nan, math.nan, math.nan, "0", expect)
+    s = match.iloc[0]
+    c = {k: int(s[k]) for k in ("seeds", "routes", "weathers", "repeats")}
+    return Comparison(text, paper, float(s["diff"]), float(s["diff_low"]), float(s["diff_high"]),
+                      f"{n_text(c)} = {int(s['n'])}", expect)
+
+
 @dataclass
 class RateRatio:
     """A rate measured once per evaluation (inference Hz): no per-route pairing, so the ratio of the
@@ -101,82 +111,49 @@ class Claim:
 
 
 class Evidence:
-    """A spec's records at one profile: the per-route frame and the paper's reference values."""
+    """A spec's records at one profile: the per-route frame, the per-evaluation frame and the
+    paper's reference values."""
 
     def __init__(self, spec: str, profile: str, results: Path) -> None:
         self.plan = expand(load_spec(SPECS_DIR / f"{spec}.yaml"), profile)
         folder = results / spec / profile
         self.routes = routes_from_records(self.plan, folder)
-        self.frame, _ = frame_from_records(self.plan, folder)
-        self.folder = folder
-        if not self.routes.empty:
-            self.routes = self.routes.merge(self._per_km(), how="left", on=[*ROW, "seed", "town", "route", "weather",
-                                                                           "repeat"])
-
-    def _per_km(self) -> pd.DataFrame:
-        """Red lights and vehicle collisions per km of each route (counts over the km it drove)."""
-        rows = []
-        for unit in self.plan.units["evaluate"]:
-            record = read_json(self.folder / f"{unit.id}.json") or {}
-            if record.get("hash") != unit.key or record.get("status") != "done":
-                continue
-            p = unit.payload
-            for r in record.get("routes", []):
-                km = r.get("km") or 0.0
-                counts = r.get("infractions") or {}
-                rows.append({"variant": p["variant"], "mode": p["mode"] or "privileged",
-                             "imagination_ratio": p["imagination_ratio"], "seed": p["seed"], "town": r["town"],
-                             "route": r["route"], "weather": r["weather"], "repeat": r.get("repeat", 0),
-                             **{f"{k}_per_km": (counts.get(k, 0) / km if km > 0 else math.nan)
-                                for k in ("red_light", "collision_vehicle")}})
-        return pd.DataFrame(rows)
+        # a rate per evaluation (red lights per km) paired by training seed within each weather
+        evaluations = evaluations_from_records(self.plan, folder)
+        self.evaluations = evaluations.assign(town="all", route=0, repeat=0) if not evaluations.empty else evaluations
 
     def paper(self, reference: str, metric: str, **row) -> float:
-        data = json.loads((REFERENCE_DIR / f"{reference}.json").read_text())
-        for r in data["rows"]:
+        for r in load_reference(reference, REFERENCE_DIR)["rows"]:
             if all(r.get(k) == v for k, v in row.items()) and metric in r["metrics"]:
                 return float(r["metrics"][metric]["mean"])
         raise KeyError(f"{reference}: no row {row} with {metric}")
 
     def versus(self, text: str, row: dict, reference: dict, metric: str, paper: float, expect: int) -> Comparison:
         """`row` (variant, mode, imagination_ratio) minus `reference` on `metric`, paired per route."""
-        empty = Comparison(text, paper, math.nan, math.nan, math.nan, "0", expect)
-        if self.routes.empty or metric not in self.routes:
-            return empty
+        frame = self.routes if metric in self.routes else self.evaluations
+        if frame.empty or metric not in frame:
+            return _compared(text, paper, None, expect)
         keys = [k for k in ROW if k in row or k in reference]
         want = [tuple(d.get(k, self._default(k)) for k in keys) for d in (row, reference)]
-        chosen = self.routes[self.routes[keys].apply(tuple, axis=1).isin(want)]
+        chosen = frame[frame[keys].apply(tuple, axis=1).isin(want)]
         if chosen.empty:
-            return empty
+            return _compared(text, paper, None, expect)
         stats = row_statistics(chosen, keys, metric, {k: reference.get(k, self._default(k)) for k in keys})
-        match = stats[stats[keys].apply(tuple, axis=1) == want[0]]
-        if match.empty or math.isnan(match.iloc[0]["diff"]):
-            return empty
-        s = match.iloc[0]
-        c = {k: int(s[k]) for k in ("seeds", "routes", "weathers", "repeats")}
-        return Comparison(text, paper, float(s["diff"]), float(s["diff_low"]), float(s["diff_high"]),
-                          f"{n_text(c)} = {int(s['n'])}", expect)
+        return _compared(text, paper, stats[stats[keys].apply(tuple, axis=1) == want[0]], expect)
 
     def gap_versus(self, text: str, a: str, b: str, metric: str, paper: float, expect: int) -> Comparison:
         """Variant `a` minus variant `b` when recurrent, against the same gap in the reset state,
         paired per run (training seed and traffic) within each route and weather."""
-        empty = Comparison(text, paper, math.nan, math.nan, math.nan, "0", expect)
         if self.routes.empty:
-            return empty
+            return _compared(text, paper, None, expect)
         run = ["mode", "seed", "town", "route", "weather", "repeat"]
         wide = self.routes[self.routes["variant"].isin([a, b])].pivot_table(index=run, columns="variant",
                                                                           values=metric)
         if a not in wide or b not in wide:
-            return empty
+            return _compared(text, paper, None, expect)
         gaps = (wide[a] - wide[b]).rename("gap").reset_index().rename(columns={"mode": "variant"})
         stats = row_statistics(gaps.dropna(), ["variant"], "gap", {"variant": "reset"})
-        match = stats[stats["variant"] == "recurrent"]
-        if match.empty or math.isnan(match.iloc[0]["diff"]):
-            return empty
-        s = match.iloc[0]
-        c = {k: int(s[k]) for k in ("seeds", "routes", "weathers", "repeats")}
-        return Comparison(text, paper, float(s["diff"]), float(s["diff_low"]), float(s["diff_high"]),
-                          f"{n_text(c)} = {int(s['n'])}", expect)
+        return _compared(text, paper, stats[stats["variant"] == "recurrent"], expect)
 
     @staticmethod
     def _default(key: str):
@@ -205,10 +182,13 @@ def _c4(e: Evidence) -> list[Comparison]:
            e.versus("recurrent + noise − recurrent, DS", {"variant": "mile", "mode": "recurrent_noise"},
                     {"variant": "mile", "mode": "recurrent"}, "driving_score", ds["recurrent_noise"] - ds["recurrent"],
                     -1)]
-    hz = e.frame.groupby("mode")["inference_hz"].mean() if "inference_hz" in e.frame else pd.Series(dtype=float)
+    hz, counts = {}, {}
+    if "inference_hz" in e.evaluations:
+        models = e.evaluations.groupby(["mode", "variant", "seed"])["inference_hz"].mean()  # over its weathers
+        hz, counts = models.groupby(level="mode").mean(), models.groupby(level="mode").size()
     paper = e.paper("table3", "inference_hz", mode="recurrent") / e.paper("table3", "inference_hz", mode="reset")
     ratio = hz.get("recurrent", math.nan) / hz.get("reset", math.nan) if len(hz) else math.nan
-    n = f"{int((e.frame['mode'] == 'recurrent').sum())} + {int((e.frame['mode'] == 'reset').sum())} models"
+    n = f"{int(counts.get('recurrent', 0))} + {int(counts.get('reset', 0))} models"
     return [*out, RateRatio("recurrent / reset state, inference Hz", paper, ratio, n)]
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import re
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from benchmark.specs.costs import CostModel
 from benchmark.specs.launchers import LauncherConfig
@@ -68,8 +68,7 @@ def wave_seconds(plan: Plan, todo: set[str], costs: CostModel, at_once: int) -> 
 
 
 def run_budgeted(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: int, budget: float,
-                 costs: CostModel, rerun_failed: bool = False,
-                 say=print) -> tuple[dict[str, StageReport], list[str]]:
+                 costs: CostModel, rerun_failed: bool = False) -> tuple[dict[str, StageReport], list[str]]:
     """Run `plan` in depth-first waves while their estimated cost fits in `budget` seconds; the
     reports of what ran, and the names of the models left for a later run."""
     start = time.perf_counter()
@@ -88,16 +87,12 @@ def run_budgeted(plan: Plan, ctx: Context, launcher: LauncherConfig, max_paralle
             wave = wave[:-1]
         if not wave:
             need = wave_seconds(subplan(plan, queue[:1]), todo, costs, max_parallel)
-            say(f"budget: stopping before {queue[0].name} (estimated {need / 60:.0f} min, {max(left, 0) / 60:.0f} min "
+            print(f"budget: stopping before {queue[0].name} (estimated {need / 60:.0f} min, {max(left, 0) / 60:.0f} min "
                 f"left); {len(queue)} model(s) left for a rerun")
             break
-        say(f"budget: {', '.join(m.name for m in wave)} ({left / 60:.0f} min left)")
+        print(f"budget: {', '.join(m.name for m in wave)} ({left / 60:.0f} min left)")
         for stage, report in run_plan(subplan(plan, wave), ctx, launcher, max_parallel, rerun_failed).items():
-            total = reports[stage]
-            total.total += report.total
-            total.cached += report.cached
-            total.ran += report.ran
-            total.failed += report.failed
-            total.blocked += report.blocked
+            for f in fields(StageReport):  # counts add up, lists of names and records join
+                setattr(reports[stage], f.name, getattr(reports[stage], f.name) + getattr(report, f.name))
         queue = queue[len(wave):]  # a model that failed is shown at the end; the others go on
     return reports, [m.name for m in queue]

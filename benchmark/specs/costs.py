@@ -38,10 +38,12 @@ def _pixels(config: dict) -> int:
 
 
 def _by_pixels(measured: dict[int, list[float]], pixels: int) -> float:
-    """Seconds per step at `pixels` from the medians measured at other camera sizes: a line
-    through them (a step's cost is a fixed part and a part per pixel), or, from one size alone,
-    proportional to the pixels. A slope is never negative (timing noise), and a smaller size than
-    any measured costs at least its pixels' share of the smallest."""
+    """Seconds per step at `pixels`: the median measured there, else from the medians measured at
+    other camera sizes, a line through them (a step's cost is a fixed part and a part per pixel),
+    or, from one size alone, proportional to the pixels. A slope is never negative (timing noise),
+    and a smaller size than any measured costs at least its pixels' share of the smallest."""
+    if measured.get(pixels):
+        return statistics.median(measured[pixels])
     points = sorted((px, statistics.median(v)) for px, v in measured.items())
     if len(points) == 1:
         (px, sec), = points
@@ -79,7 +81,6 @@ class CostModel:
     profile_cost: dict  # the profile's figures: collect, train (per training), route
     profile_steps: int  # the steps the profile's train figure is for
     own: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # unit key -> wall seconds
-    per_step: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model config, camera size
     per_step_size: dict[str, dict[int, list[float]]] = field(  # model config -> camera pixels -> s/step
         default_factory=lambda: defaultdict(lambda: defaultdict(list)))
     per_step_name: dict[str, list[float]] = field(default_factory=lambda: defaultdict(list))  # model name
@@ -119,7 +120,6 @@ class CostModel:
             model.own[r["hash"]].append(seconds)
             if r["stage"] == "train":
                 config = payload["config"]
-                model.per_step[_model_key(config) + str(_pixels(config))].append(seconds / training_steps(config))
                 model.per_step_size[_model_key(config)][_pixels(config)].append(seconds / training_steps(config))
                 model.per_step_name[config["model"]["name"]].append(seconds / training_steps(config))
             elif r["stage"] == "evaluate" and _routes(payload):
@@ -149,9 +149,7 @@ class CostModel:
         if unit.stage == "train":
             config = p["config"]
             steps = training_steps(config)
-            if self.per_step.get(key := _model_key(config) + str(_pixels(config))):
-                return statistics.median(self.per_step[key]) * steps, "similar"
-            if self.per_step_size.get(_model_key(config)):  # the same model at other camera sizes
+            if self.per_step_size.get(_model_key(config)):  # the same model, at this camera size or others
                 return _by_pixels(self.per_step_size[_model_key(config)], _pixels(config)) * steps, "similar"
             if self.per_step_name.get(name := config["model"]["name"]):
                 return statistics.median(self.per_step_name[name]) * steps, "similar"
