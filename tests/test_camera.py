@@ -34,9 +34,10 @@ def env():
 
 
 def fake_world(ego_position, heading, cars=(), people=(), signals=None, weather="ClearNoon", time=0.0):
+    """What the camera reads of a world (`CameraWorld`), its clock at 10 Hz."""
     return NS(ego=NS(position=np.asarray(ego_position, float), heading=heading), cars=list(cars),
               crowd=NS(people=list(people)), obstacles=[], signals=signals, weather=WEATHERS[weather], seed=0,
-              time=time)
+              time=time, ticks=int(round(time * 10)))
 
 
 def box_corners(x, y, yaw, hx, hy, z0, z1) -> np.ndarray:

@@ -56,7 +56,7 @@ def test_a_cars_rear_face_the_ground_and_the_sky_land_in_their_bins():
     ego = np.array([40.0, 121.25])
     car = NS(position=ego + [7.0, 0.0], heading=0.0, LENGTH=5.0, WIDTH=2.0, color=(200, 40, 40), id=1)
     world = NS(ego=NS(position=ego, heading=0.0), cars=[car], crowd=NS(people=[]), obstacles=[], signals=None,
-               weather=WEATHERS["ClearNoon"], seed=0, time=0.0)
+               weather=WEATHERS["ClearNoon"], seed=0, time=0.0, ticks=0)
     buffers: dict = {}
     _, labels = renderer.render(world, labels=True, buffers=buffers)
     bins = depth_bin(lift, torch.from_numpy(block_depth(buffers["depth"]).astype(np.float32))).numpy()

@@ -1,6 +1,11 @@
-"""The front RGB camera: a vectorised ray caster over the town's ground raster and object boxes,
-in four parts: `geometry` (config, K, M, pixel rays), `scene` (what is drawn and its sizes),
-`shading` (weather, light and colour) and `renderer` (`CameraRenderer`).
+"""The front RGB camera: a vectorised ray caster over the town's ground raster and object boxes.
+`geometry` (config, K, M, pixel rays) and `rays` (each pixel's ray, where it meets the ground and
+the clouds, screen windows); `scene` (what is drawn and its sizes) and `shading` (weather, light and
+colour); `world_view` (what the camera reads of a world), `actors` (the boxes read from it);
+`atmosphere` (sky, fog, rain, noise), `surface` (the ground, its shadows and reflections),
+`objects` (the boxes' z-buffer), `buffers` (per-pixel depth and ground class); `renderer`
+(`CameraRenderer`, which runs them in order). Outside the package they import benchmark.config,
+benchmark.sensors.ground and, for types, benchmark.sim.
 
 MILE's camera is 600 x 960 with a 100 degree horizontal field of view, 1.5 m behind the ego's
 centre and 2 m up, cropped to 320 x 832 (`CameraConfig`). Each output pixel has a fixed ray in the
@@ -23,6 +28,7 @@ z forward. `extrinsics(cfg)` is camera -> ego; `intrinsics(cfg)` is the cropped 
 from benchmark.sensors.camera.geometry import CameraConfig, extrinsics, intrinsics, pixel_rays, project
 from benchmark.sensors.camera.renderer import CameraRenderer
 from benchmark.sensors.camera.scene import car_boxes, traffic_light_poses
+from benchmark.sensors.camera.world_view import CameraWorld
 
-__all__ = ["CameraConfig", "CameraRenderer", "car_boxes", "extrinsics", "intrinsics", "pixel_rays", "project",
-           "traffic_light_poses"]
+__all__ = ["CameraConfig", "CameraRenderer", "CameraWorld", "car_boxes", "extrinsics", "intrinsics", "pixel_rays",
+           "project", "traffic_light_poses"]

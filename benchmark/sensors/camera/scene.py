@@ -1,6 +1,6 @@
 """What the camera draws besides the ground: label codes, view distances, the sizes of cars,
 pedestrians, barriers and traffic lights (where each light stands, the two boxes a car is), the
-kinds of box and the corner pairs of a box's screen bounds."""
+kinds of box, a box's corners and the corner pairs of its screen bounds."""
 
 from __future__ import annotations
 
@@ -62,3 +62,16 @@ def car_boxes(position, heading: float, length: float, width: float
     mid, half = (front + back) / 2, (front - back) / 2
     return [(x, y, hx, hy, 0.0, BODY_HEIGHT, KIND_CAR),
             (x + mid * c, y + mid * s, half, hy - 0.08, BODY_HEIGHT, CAR_HEIGHT, KIND_CABIN)]
+
+
+def box_corners(bx, by, cos, sin, hx, hy, z0, z1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """x, y, z (m, 8) of the corners of m boxes (centre bx, by, yaw's cos and sin, half sizes hx,
+    hy, z range z0 to z1, each (m,)): 0-3 at the bottom, 4-7 above them (BOX_EDGES' order)."""
+    sx = np.array([1, 1, -1, -1, 1, 1, -1, -1], np.float64)
+    sy = np.array([1, -1, -1, 1, 1, -1, -1, 1], np.float64)
+    top = np.array([0, 0, 0, 0, 1, 1, 1, 1], bool)
+    lx, ly = sx[None] * hx[:, None], sy[None] * hy[:, None]
+    px = bx[:, None] + lx * cos[:, None] - ly * sin[:, None]
+    py = by[:, None] + lx * sin[:, None] + ly * cos[:, None]
+    pz = np.where(top[None], z1[:, None], z0[:, None])
+    return px, py, pz

@@ -1,6 +1,7 @@
 """How the camera's pictures look in a weather: the sun, sky, ambient and direct light, fog, wet
 roads and rain turned into parameters (`look_of`), the ground's albedo and grain per class, the
-noise textures, and the colours of pedestrians and lamps."""
+noise textures, the colours of pedestrians and lamps, and the details painted on boxes
+(`paint_details`)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from benchmark.sensors.camera.scene import (HEAD_SIZE, KIND_BARRIER, KIND_CABIN, KIND_CAR, KIND_HEAD, KIND_PEDESTRIAN,
+                                            LAMP_RADIUS, LAMP_SPACING)
 from benchmark.sensors.ground import Ground
 
 SUN_AZIMUTH = np.radians(200.0)  # world direction towards the sun, counter-clockwise from east
@@ -116,3 +119,58 @@ TROUSERS = np.array([(0.10, 0.12, 0.25), (0.20, 0.20, 0.20), (0.40, 0.32, 0.22),
 SKIN = np.array([(0.85, 0.68, 0.55), (0.60, 0.42, 0.30), (0.38, 0.25, 0.18)], np.float32)
 LAMP_ON = np.array([(1.6, 0.12, 0.08), (1.6, 1.05, 0.10), (0.15, 1.5, 0.45)], np.float32)
 LAMP_OFF = np.array([(0.16, 0.04, 0.04), (0.16, 0.13, 0.03), (0.03, 0.14, 0.06)], np.float32)
+
+
+def paint_details(kind, extra, axis, sgn, lx, ly, lz, hx, hy, base, emit, look: Look) -> None:
+    """Windows, lights, wheels on cars; clothes on pedestrians; lamps on light heads; stripes on
+    barriers: per hit (k,), the box's kind and extra, the face's axis (0 ends, 1 sides, 2 top or
+    bottom) and side, the hit in the box's frame (lz from its bottom) and its half sizes; sets the
+    base colour `base` and the emitted light `emit` (k, 3) in place."""
+    car = kind == KIND_CAR
+    side = axis == 1
+    ends = axis == 0
+    if car.any():
+        wheel = car & side & (lz < 0.62) & ((np.abs(lx - (hx - 1.0)) < 0.36) | (np.abs(lx + (hx - 1.0)) < 0.36))
+        base[wheel] = (0.04, 0.04, 0.04)
+        sill = car & (side | ends) & (lz < 0.25) & ~wheel
+        base[sill] *= 0.45
+        lamp = car & ends & (lz > 0.55) & (lz < 0.8) & (np.abs(ly) > hy - 0.42) & (np.abs(ly) < hy - 0.06)
+        back = lamp & (sgn < 0)
+        front = lamp & (sgn > 0)
+        base[back] = (0.5, 0.03, 0.03)
+        emit[back] = (0.25, 0.0, 0.0)
+        base[front] = (0.85, 0.85, 0.78)
+        emit[front] = (0.2, 0.2, 0.18)
+    cab = kind == KIND_CABIN
+    if cab.any():
+        # Glass all round below the roof, between pillars 0.12 m wide.
+        glass = cab & (side | ends) & (lz > 0.05) & (lz < 0.5) & np.where(side, np.abs(lx) < hx - 0.12,
+                                                                          np.abs(ly) < hy - 0.12)
+        base[glass] = (0.07, 0.09, 0.12)
+        emit[glass] = 0.22 * look.horizon * (0.6 + 0.8 * lz[glass, None])
+    ped = kind == KIND_PEDESTRIAN
+    if ped.any():
+        pid = extra[ped]
+        z = lz[ped]
+        col = np.where((z < 0.85)[:, None], TROUSERS[pid % len(TROUSERS)],
+                       np.where((z < 1.52)[:, None], SHIRTS[pid % len(SHIRTS)], SKIN[(pid // 3) % len(SKIN)]))
+        hair = (z > 1.72)
+        col[hair] = (0.08, 0.06, 0.05)
+        base[ped] = col
+    bar = kind == KIND_BARRIER
+    if bar.any():
+        stripe = (np.floor((ly[bar] + lz[bar] + 5.0) / 0.35).astype(np.int64) % 2) == 0
+        base[np.nonzero(bar)[0][stripe]] = (0.9, 0.9, 0.88)
+    head = (kind == KIND_HEAD)
+    if head.any():
+        face = head & ends & (sgn > 0)  # the face towards the approaching traffic
+        if face.any():
+            fi = np.nonzero(face)[0]
+            zc = HEAD_SIZE[2] / 2
+            slot = np.clip(np.round((zc - lz[fi]) / LAMP_SPACING).astype(np.int64) + 1, 0, 2)  # 0 top
+            dzl = lz[fi] - (zc - (slot - 1) * LAMP_SPACING)
+            inside = ly[fi] ** 2 + dzl ** 2 < LAMP_RADIUS ** 2
+            fi, slot = fi[inside], slot[inside]
+            on = extra[fi] == slot
+            base[fi] = 0.0
+            emit[fi] = np.where(on[:, None], LAMP_ON[slot], LAMP_OFF[slot])
