@@ -31,7 +31,6 @@ from pathlib import Path
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its thread pool
 
 import torch  # noqa: E402
-from tqdm import tqdm  # noqa: E402
 
 from benchmark import kernels  # noqa: E402
 from benchmark.cli import add_profile  # noqa: E402
@@ -42,6 +41,7 @@ from benchmark.models.lift_splat import depth_bin  # noqa: E402
 from benchmark.models.losses import bev_losses, depth_loss  # noqa: E402
 from benchmark.models.registry import build_model  # noqa: E402
 from benchmark.profiles import PROFILE_NAMES, profile_from  # noqa: E402
+from benchmark.progress import progress  # noqa: E402
 from benchmark.sensors.bev import CLASSES  # noqa: E402
 from benchmark.train.loop import (TrainConfig, autocast, batch_indices, bev_iou, check_depth_data,  # noqa: E402
                                   check_phases, collate, count_bev, one_cycle, optimizer_for, resolve_precision,
@@ -87,7 +87,8 @@ def train_probe(model, tcfg: TrainConfig, data: SequenceDataset, steps: int, see
     pool, batch = list(range(len(data))), tcfg.batch_size * tcfg.sequence_length
     losses = []
     model.train()
-    for step in tqdm(range(steps), desc="perception", unit="it", disable=quiet):
+    bar = progress(steps, "perception", "it", disable=quiet, every=30.0)
+    for step in range(steps):
         items = collate([data[i] for i in batch_indices(pool, batch, step, seed)], device)
         with autocast(device, precision):
             loss = segmentation_loss(model, bev_logits(model, items["image"].flatten(0, 1)), items)
@@ -97,6 +98,8 @@ def train_probe(model, tcfg: TrainConfig, data: SequenceDataset, steps: int, see
         optimizer.step()
         scheduler.step()
         losses.append(float(loss.detach()))
+        bar.update(1)
+    bar.close()
     return losses
 
 

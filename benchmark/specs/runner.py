@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tqdm import tqdm
 
+from benchmark.progress import progress
 from benchmark.specs.costs import SOURCES, CostModel
 from benchmark.specs.launchers import LauncherConfig, launch
 from benchmark.specs.plan import STAGES, Plan, Unit, run_dir
@@ -129,7 +129,7 @@ def run_plan(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: i
                 bad.add(unit.id)
             else:
                 todo.append(unit)
-        bar = tqdm(total=len(units), initial=len(units) - len(todo), desc=f"{stage:>8}", unit="unit", disable=quiet)
+        bar = progress(len(units), f"{stage:>8}", "unit", disable=quiet, initial=len(units) - len(todo))
 
         def done(unit: Unit, record: dict) -> None:
             if record.get("status") == "done":
@@ -137,8 +137,8 @@ def run_plan(plan: Plan, ctx: Context, launcher: LauncherConfig, max_parallel: i
             else:
                 report.failed.append(record)
                 bad.add(unit.id)
-            bar.update(1)
             bar.set_postfix_str(unit.name[-40:])
+            bar.update(1)
 
         launch(todo, ctx, launcher, max_parallel, done)
         bar.close()

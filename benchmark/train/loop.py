@@ -29,7 +29,6 @@ from typing import Callable
 import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
-from tqdm import tqdm
 
 from benchmark import kernels
 from benchmark.config import ConfigError, build, typed
@@ -40,6 +39,7 @@ from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
 from benchmark.models.trainable import Trainable
 from benchmark.profiles import profile_from
+from benchmark.progress import progress
 from benchmark.sensors.bev import CLASSES
 from benchmark.train.checkpoint import TrainingError, save_atomic
 from benchmark.train.ppo import coach_summary, fine_tune
@@ -48,6 +48,7 @@ VALIDATION_FRACTION = 0.1
 CHECKPOINT = "checkpoint.pt"
 EVENT_ACCELERATION = 0.5  # m/s^2 between two frames: a window where the expert brakes or starts
 ROUND_SEED = 7919  # on-policy round r drives the episodes of data seed + r x this: routes the expert data has not
+LOG_EVERY_SECONDS = 30.0  # off a terminal, a progress line at most this often (a training would fill its log)
 
 
 PRECISIONS = ("auto", "bf16", "fp16", "fp32")
@@ -271,8 +272,8 @@ class Run:
         """The log and progress bar, once the data is known to load: a damaged shard logs nothing."""
         trim_log(self.out / "metrics.jsonl", self.step)
         self.log = open(self.out / "metrics.jsonl", "a")
-        self.bar = tqdm(total=self.ends[-1], initial=self.step, desc=f"train ({self.precision})", unit="it",
-                        disable=self.quiet)
+        self.bar = progress(self.ends[-1], f"train ({self.precision})", "it", disable=self.quiet,
+                            initial=self.step, every=LOG_EVERY_SECONDS)
         self.start = time.perf_counter() - self.saved  # before any checkpoint of this process
         self.began = self.step  # logged with each line: which process of a resumed run wrote it
 
@@ -311,8 +312,8 @@ class Run:
             if self.step == ends[self.phase] and self.phase + 1 < len(ends):  # the next phase's own schedule
                 self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase + 1)
             self.last = {k: float(v.detach()) for k, v in losses.items()}
-            self.bar.update(1)
             self.bar.set_postfix(loss=f"{self.last['total']:.3f}")
+            self.bar.update(1)
             if self.step % tcfg.log_every == 0 or self.step in ends:
                 self.log.write(json.dumps({"step": self.step, "lr": self.scheduler.get_last_lr()[0], **self.last,
                                            "seconds": self.seconds(), "began_at": self.began}) + "\n")
