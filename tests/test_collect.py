@@ -61,6 +61,25 @@ def test_previous_action_is_the_executed_action_one_frame_before(tmp_path):
     assert executed.abs().sum() > 0
 
 
+def test_a_view_hides_the_labels_the_camera_cannot_see(tmp_path):
+    """With a view (MILE's model.mask_view), the BEV labels outside it read as background and their
+    instance targets as 0; inside it, and every other field, are as collected."""
+    root = collect(replace(TINY, episodes=1), tmp_path, workers=1, quiet=True)
+    fields = ("bev", "centre", "offset", "speed")
+    plain = SequenceDataset(root, sequence_length=4, fields=fields)
+    size = plain[0]["bev"].shape[-1]
+    view = np.zeros((size, size), bool)
+    view[: size // 2, :] = True  # the far half
+    masked = SequenceDataset(root, sequence_length=4, fields=fields, view=view)
+    labelled = [i for i in range(len(plain)) if plain[i]["bev"][:, ~view].any()]
+    assert labelled, "the episode has no labels outside the view to hide"
+    for i in labelled[:3]:
+        a, b = plain[i], masked[i]
+        assert not b["bev"][:, ~view].any() and not b["centre"][:, ~view].any() and not b["offset"][:, :, ~view].any()
+        assert torch.equal(a["bev"][:, view], b["bev"][:, view]) and torch.equal(a["offset"][:, :, view], b["offset"][:, :, view])
+        assert torch.equal(a["speed"], b["speed"])
+
+
 def test_held_shards_label_braking_at_standstill_as_a_hold(tmp_path):
     """On-policy rounds' labels (`on_policy.standstill_hold`): where the ego stands, a braking
     label becomes 0; where it moves, or the label accelerates, or the shard is not held, the label

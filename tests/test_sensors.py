@@ -6,7 +6,7 @@ import pytest
 
 from benchmark import ENV_ID
 from benchmark.profiles import get_profile
-from benchmark.sensors.bev import PEDESTRIAN, VEHICLE, BevConfig, BevRenderer, out_of_view_mask
+from benchmark.sensors.bev import PEDESTRIAN, VEHICLE, BevConfig, BevRenderer, camera_view
 from benchmark.sensors.camera import CameraConfig, CameraRenderer, project
 from benchmark.sensors.frames import to_pixels, world_to_ego
 from benchmark.sensors.lidar import Lidar, LidarConfig
@@ -65,11 +65,24 @@ def test_pedestrians_and_instances(env):
     assert np.median(out["centre"][target_r, target_c]) > 150
 
 
-def test_out_of_view_mask_follows_the_field_of_view():
-    cfg = BevConfig()
-    mask = out_of_view_mask(cfg, camera_x=-1.5, fov_degrees=100.0)
-    assert mask[0, cfg.size // 2] == 1 and mask[-1, cfg.size // 2] == 0  # ahead seen, behind not
-    assert mask[0, 0] == 1 and mask[int(cfg.size * 0.8), 0] == 0
+@pytest.mark.parametrize("profile", ["ci", "small", "paper"])
+def test_camera_view_is_where_the_ground_projects_into_the_image(profile):
+    """A BEV cell is in the camera's view exactly where its centre on the ground lies ahead of the
+    camera and projects between the cropped image's first and last column (the released code's
+    rule: rows below the image are kept); the ego's own cell and those behind are not."""
+    sensors = get_profile(profile).sensors
+    bev, camera = sensors.bev, sensors.camera
+    view = camera_view(bev, camera)
+    from benchmark.sensors.frames import grid_centres
+
+    ground = grid_centres(bev.size, bev.resolution, bev.behind).reshape(-1, 2)
+    points = np.concatenate([ground, np.zeros((len(ground), 1))], axis=1)
+    uv, depth = project(points, camera, np.zeros(2), 0.0)
+    expected = (depth > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < camera.shape[1])
+    assert np.array_equal(view.reshape(-1), expected)
+    behind = (ground[:, 0] <= camera.position[0]).reshape(bev.size, bev.size)
+    assert view[0, bev.size // 2] and behind.any() and not view[behind].any()  # far ahead seen, behind the camera not
+    assert 0.5 < view.mean() < 0.75  # a 100-degree camera, cropped
 
 
 def test_lidar_sees_the_car_ahead(env):

@@ -16,6 +16,7 @@ import torch
 from torch.utils.data import Dataset
 
 from benchmark.metrics import BLOCKED_SPEED
+from benchmark.sensors.bev import BACKGROUND
 
 # "action" is the expert's label, "executed" what the car was commanded: they differ where the
 # collection perturbed the command, or a learned agent drove (on-policy rounds).
@@ -54,9 +55,10 @@ class SequenceDataset(Dataset):
 
     def __init__(self, root: str | Path, sequence_length: int, stride: int | None = None,
                  fields: tuple[str, ...] = FIELDS, shards: list[str] | None = None,
-                 held: Collection[str] = ()) -> None:
+                 held: Collection[str] = (), view: np.ndarray | None = None) -> None:
         """`held`: the shards (of `shards`) whose braking labels at standstill become holds
-        (`hold_at_standstill`)."""
+        (`hold_at_standstill`); `view`: (S, S) bool, the BEV cells whose labels are kept, the rest
+        set to background (`hide_unseen`); None keeps them all."""
         root = Path(root)
         manifest = json.loads((root / "manifest.json").read_text())
         self.previous = PREVIOUS_ACTION in fields
@@ -67,6 +69,7 @@ class SequenceDataset(Dataset):
             raise ValueError("holding labels at standstill needs the fields action and speed")
         self.shards = [load_shard(root / name, stored) for name in names]
         self.T = sequence_length
+        self.hidden = None if view is None else torch.from_numpy(~np.asarray(view, bool))
         stride = stride or sequence_length
         self.index = [(k, start) for k, shard in enumerate(self.shards)
                       for start in range(0, len(next(iter(shard.values()))) - sequence_length + 1, stride)]
@@ -93,6 +96,8 @@ class SequenceDataset(Dataset):
             if name == "image":
                 window = window.permute(0, 3, 1, 2)  # (T, H, W, 3) -> (T, 3, H, W)
             out[name] = window
+        if self.hidden is not None:
+            hide_unseen(out, self.hidden)
         if k in self.held:
             out["action"] = hold_at_standstill(out["action"], out["speed"])
         if self.previous:
@@ -102,6 +107,18 @@ class SequenceDataset(Dataset):
                 before = np.concatenate([np.zeros_like(executed[:1]), before])
             out[PREVIOUS_ACTION] = torch.from_numpy(before)
         return out
+
+
+def hide_unseen(window: dict[str, torch.Tensor], hidden: torch.Tensor) -> None:
+    """In place: the BEV labels of the `hidden` (S, S) cells set to background, their instance
+    centre and offsets to 0, so that a camera-only model is neither asked nor scored to draw
+    what its camera cannot see (MILE's label preprocessing: benchmark.sensors.bev.camera_view)."""
+    if "bev" in window:
+        window["bev"][:, hidden] = BACKGROUND  # (T, S, S)
+    if "centre" in window:
+        window["centre"][:, hidden] = 0  # (T, S, S)
+    if "offset" in window:
+        window["offset"][:, :, hidden] = 0  # (T, 2, S, S)
 
 
 def hold_at_standstill(action: torch.Tensor, speed: torch.Tensor) -> torch.Tensor:

@@ -7,7 +7,8 @@ and no speed: the image encoder, lift-splat, the BEV ResNet and the BEV decoder 
 builds them at the profile (the single-frame model, `recurrent=false`, with the route and speed
 channels of the BEV ResNet's input zeroed), on MILE's top-k class-weighted segmentation loss, with
 the training loop's optimiser, schedule, batch (batch_size x sequence_length frames), precision
-and kernels, on the profile's expert data. It prints the held-out BEV IoU per class (the training
+and kernels, on the profile's expert data (its labels out of the camera's view read as background
+where the profile's MILE has `mask_view`). It prints the held-out BEV IoU per class (the training
 log's `val_bev_iou_by_class`) and the depth head's mean entropy as a fraction of log D. IoUs near
 MILE's own say that the camera path, not the world model or the policy, loses the scene. Hydra
 overrides screen a candidate the same way (`+model.lift.ground_prior=true`); one that changes the
@@ -74,9 +75,9 @@ def segmentation_loss(model, outputs: dict, items: dict[str, torch.Tensor]) -> t
     return loss
 
 
-def frames(root: Path, shards: list[str], fields: tuple[str, ...]) -> SequenceDataset:
-    """Every frame of `shards`, one item each (windows of one frame)."""
-    return SequenceDataset(root, 1, fields=fields, shards=shards)
+def frames(root: Path, shards: list[str], fields: tuple[str, ...], view=None) -> SequenceDataset:
+    """Every frame of `shards`, one item each (windows of one frame); `view`: the model's (`Trainable.view`)."""
+    return SequenceDataset(root, 1, fields=fields, shards=shards, view=view)
 
 
 def train_probe(model, tcfg: TrainConfig, data: SequenceDataset, steps: int, seed: int, precision: str,
@@ -153,7 +154,7 @@ def probe(profile: str, steps: int, seed: int, data_root: Path, threads: int = 1
     if not val_shards:
         raise ShardError(f"{root} has one shard: nothing to hold out")
     fields = (*FIELDS, DEPTH) if prof.data.depth else FIELDS
-    train, val = frames(root, train_shards, fields), frames(root, val_shards, fields)
+    train, val = frames(root, train_shards, fields, model.view), frames(root, val_shards, fields, model.view)
     precision = resolve_precision(tcfg.precision, device)
     start = time.perf_counter()
     losses = train_probe(model, tcfg, train, steps, seed, precision, device, quiet)

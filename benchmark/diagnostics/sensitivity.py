@@ -131,7 +131,7 @@ def main(argv: list[str] | None = None) -> int:
     root = collect(profile.data, Path(cfg.data_root), quiet=True)
     _, val = split_shards(root)
     T = sequence_length(cfg)
-    data = SequenceDataset(root, T, stride=T, fields=FIELDS, shards=val or None)
+    data = SequenceDataset(root, T, stride=T, fields=FIELDS, shards=val or None, view=model.view)
     step = max(1, len(data) // args.windows)
     batch = collate([data[i] for i in range(0, len(data), step)][: args.windows], torch.device("cpu"))
     result = sensitivity(model, batch)

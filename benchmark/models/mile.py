@@ -59,6 +59,10 @@ class MileConfig:
     speed_input: bool = True  # False: the speed m_t is zeroed (a probe of inertia, not in the paper)
     route_to_encoder: bool = True  # False: the encoder's route channels zeroed (the policy still reads r_t)
     on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # none in the paper: it learns offline
+    # The released code's: BEV labels the camera cannot see (outside the image's columns, behind it)
+    # read as background in the losses and metrics (benchmark.sensors.bev.camera_view). On at small
+    # and paper; off at ci, whose records predate it (docs/deviations.md).
+    mask_view: bool = False
 
     def __post_init__(self) -> None:
         if not (self.route_to_encoder or self.route_to_policy):
@@ -69,9 +73,15 @@ class MileConfig:
 
 class Mile(Trainable):
     def __init__(self, cfg: MileConfig, K: np.ndarray, M: np.ndarray, image_shape: tuple[int, int],
-                 bev_size: int, route_size: int) -> None:
+                 bev_size: int, route_size: int, view: np.ndarray | None = None) -> None:
+        """`view`: the (bev_size, bev_size) cells the camera sees, whose labels it learns where
+        `cfg.mask_view` (benchmark.sensors.bev.camera_view)."""
         super().__init__()
         self.cfg, self.on_policy = cfg, cfg.on_policy
+        if cfg.mask_view:
+            if view is None:
+                raise ValueError("model.mask_view needs the camera's view of the BEV grid")
+            self.view = view
         if cfg.losses.depth > 0:
             self.fields = (*FIELDS, DEPTH)
         spatial = cfg.rssm.spatial

@@ -15,6 +15,7 @@ from torch import nn
 
 from benchmark.config import ConfigError, build
 from benchmark.models.trainable import Trainable
+from benchmark.sensors.bev import camera_view
 from benchmark.sensors.camera import extrinsics, intrinsics
 from benchmark.sensors.suite import SensorConfig
 
@@ -35,7 +36,8 @@ def _mile(cfg: Any, sensors: SensorConfig) -> nn.Module:
     from benchmark.models.mile import Mile
 
     camera = sensors.camera
-    return Mile(cfg, intrinsics(camera), extrinsics(camera), camera.shape, sensors.bev.size, sensors.route.size)
+    view = camera_view(sensors.bev, camera) if cfg.mask_view else None
+    return Mile(cfg, intrinsics(camera), extrinsics(camera), camera.shape, sensors.bev.size, sensors.route.size, view)
 
 
 # The published agents of Table 1 (benchmark/models/baselines/<name>.py): each module has a

@@ -12,12 +12,16 @@ every shard field and is scored by its actions. A model overrides what it needs:
   on_policy          DAgger rounds: the model drives, the expert labels (benchmark/models/on_policy.py)
   ppo                RL fine-tuning of a teacher in the simulator after its first phase (Roach's coach)
   validation(batch)  its own open-loop scores, where it outputs no action (LAV's waypoints)
+  view               (S, S) bool, the BEV cells whose labels it learns and is scored on (the rest read
+                     as background: benchmark.data.dataset.hide_unseen); None, all of them
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from typing import Protocol
+
+import numpy as np
 
 import torch
 from torch import nn
@@ -36,6 +40,7 @@ class Trainable(nn.Module, ABC):
     fields: tuple[str, ...] = FIELDS
     on_policy: OnPolicyConfig = OnPolicyConfig()
     ppo: Ppo | None = None
+    view: np.ndarray | None = None
 
     @abstractmethod
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

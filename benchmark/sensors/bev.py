@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from benchmark.sensors.camera import CameraConfig, intrinsics
 from benchmark.sensors.frames import grid_centres, to_pixels, world_to_ego
 from benchmark.sensors.ground import ground_of
 from benchmark.sim.signals import GREEN, RED, YELLOW
@@ -136,12 +137,19 @@ def instance_targets(instance: np.ndarray, centres: np.ndarray, sigma: float) ->
     return (heat * 255).round().astype(np.uint8), np.clip(np.round(offset), -127, 127).astype(np.int8)
 
 
-def out_of_view_mask(cfg: BevConfig, camera_x: float, fov_degrees: float) -> np.ndarray:
-    """(S, S) uint8: 1 where a BEV cell lies inside the camera's horizontal field of view."""
+def camera_view(cfg: BevConfig, camera: CameraConfig) -> np.ndarray:
+    """(S, S) bool: the cells a camera-only model can be asked to draw, those ahead of the camera
+    whose direction falls within the cropped image's columns. MILE sets the labels elsewhere to
+    background before its losses and metrics (wayveai/mile: `get_out_of_view_mask` in
+    mile/utils/geometry_utils.py, applied in `PreProcess.prepare_bev_labels`, mile/models/preprocess.py);
+    like it, rows the image cuts off below are kept."""
     g = grid_centres(cfg.size, cfg.resolution, cfg.behind)
-    ahead = g[..., 0] - camera_x
-    angle = np.abs(np.arctan2(g[..., 1], ahead))
-    return ((ahead > 0) & (angle <= np.radians(fov_degrees) / 2)).astype(np.uint8)
+    forward = g[..., 0] - camera.position[0]
+    right = camera.position[1] - g[..., 1]
+    ahead = forward > 0
+    K = intrinsics(camera)
+    u = K[0, 0] * right / np.where(ahead, forward, 1.0) + K[0, 2]
+    return ahead & (u >= 0) & (u < camera.shape[1])
 
 
 def colourise(labels: np.ndarray) -> np.ndarray:

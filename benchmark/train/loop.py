@@ -368,7 +368,8 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
             on_policy_frames.append(manifest["frames"])
         torch.set_num_threads(tcfg.threads)  # a driver collecting in this process drives on one
         held = shards[len(train_shards):] if on_policy.standstill_hold else []
-        data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards, held=held)
+        data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards, held=held,
+                               view=model.view)
         return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz), on_policy_frames
 
     precision = resolve_precision(tcfg.precision, device)
@@ -419,7 +420,7 @@ def open_loop(model: Trainable, root: Path, shards: list[str], window: int, fiel
     per class) and KL on held-out episodes."""
     if not shards:
         return {}
-    data = SequenceDataset(root, window, stride=window, fields=fields, shards=shards)
+    data = SequenceDataset(root, window, stride=window, fields=fields, shards=shards, view=model.view)
     model.eval()
     result = own_scores(model, data, device, precision)
     if result is not None:
