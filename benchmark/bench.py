@@ -177,7 +177,7 @@ def bench_collect(profile_name: str, episodes: int, frames: int, checkpoint: str
         ways = {f"{workers} worker(s)": {"workers": workers} for workers in (1, 2)}
     else:
         from benchmark.evaluate.agents import load_checkpoint
-        from benchmark.evaluate.on_policy import student_driver
+        from benchmark.evaluate.student import student_driver
         from benchmark.models.registry import model_config
         from benchmark.train.loop import on_policy_data
 

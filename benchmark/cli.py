@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import argparse
 
-from benchmark.profiles import PROFILE_NAMES
 from benchmark.sim.town import available_towns
 from benchmark.sim.weather import WEATHERS
+from benchmark.typed import PROFILE_NAMES
 
 
 def add_town(ap: argparse.ArgumentParser, default: str = "Town05") -> None:

@@ -20,11 +20,12 @@ import sys
 from pathlib import Path
 
 from benchmark.cli import add_profile, add_town, add_weather
+from benchmark.evaluate.agent_import import AgentError, is_import_path, load_class
 from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
 from benchmark.evaluate.closed_loop import REPEAT_SEED_STRIDE, drive_routes
 from benchmark.evaluate.video import ROUTES as VIDEO_ROUTES, VideoConfig
-from benchmark.evaluate.user_agents import AgentError, Slots, is_import_path, load_class
+from benchmark.evaluate.user_agents import Slots
 from benchmark.metrics import collision_sides
 from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile

@@ -10,14 +10,13 @@ from functools import lru_cache
 
 from omegaconf import DictConfig
 
-from benchmark.config import CONF_DIR, ConfigError, build, compose, typed
+from benchmark.config import ConfigError, compose
 from benchmark.data.collection import DataConfig
 from benchmark.kernels import KERNELS
 from benchmark.sensors.suite import SensorConfig
 from benchmark.sim.town import TownError, unknown
 from benchmark.sim.world import WorldConfig
-
-PROFILE_NAMES = tuple(sorted(p.stem for p in (CONF_DIR / "profile").glob("*.yaml")))
+from benchmark.typed import PROFILE_NAMES, build, typed
 
 
 @dataclass(frozen=True)

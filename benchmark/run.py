@@ -102,7 +102,7 @@ def parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     from benchmark.config import ConfigError, compose
-    from benchmark.profiles import PROFILE_NAMES
+    from benchmark.typed import PROFILE_NAMES
     from benchmark.sim.town import TownError, unknown
     from benchmark.specs.launchers import load_launcher
     from benchmark.specs.plan import expand

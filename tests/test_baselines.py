@@ -18,8 +18,8 @@ from benchmark.data.collection import PulseNoise, collect, collect_episodes
 from benchmark.evaluate.agents import load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
 from benchmark.evaluate.closed_loop import drive_route, drive_routes
-from benchmark.evaluate.on_policy import student_driver
 from benchmark.evaluate.pid import PidConfig, WaypointController
+from benchmark.evaluate.student import student_driver
 from benchmark.models.baselines import targets
 from benchmark.models.baselines.roach import Heads, mean_action
 from benchmark.models.on_policy import OnPolicyConfig

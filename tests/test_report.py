@@ -11,10 +11,11 @@ import pandas as pd
 import pytest
 from scipy import stats as scipy_stats
 
-from benchmark.report.reference import load_reference, reference_summary
+from benchmark.report.reference import reference_summary
 from benchmark.report.outputs import render_spec
 from benchmark.report.stats import summarise
 from benchmark.report.tables import best_rows, compare, compare_markdown, escape_latex, latex, markdown
+from benchmark.specs.paper_reference import load_reference
 from benchmark.specs.schema import validate
 
 T_975_2 = 4.303  # Student t, 95 % two-sided, 2 degrees of freedom, from a printed table

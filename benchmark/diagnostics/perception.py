@@ -35,18 +35,19 @@ import torch  # noqa: E402
 
 from benchmark import kernels  # noqa: E402
 from benchmark.cli import add_profile  # noqa: E402
-from benchmark.config import ConfigError, build, compose  # noqa: E402
+from benchmark.config import ConfigError, compose  # noqa: E402
 from benchmark.data.collection import collect  # noqa: E402
 from benchmark.data.dataset import DEPTH, SequenceDataset, ShardError  # noqa: E402
 from benchmark.models.lift_splat import depth_bin  # noqa: E402
 from benchmark.models.losses import bev_losses, depth_loss  # noqa: E402
 from benchmark.models.registry import build_model  # noqa: E402
-from benchmark.profiles import PROFILE_NAMES, profile_from  # noqa: E402
+from benchmark.profiles import profile_from  # noqa: E402
 from benchmark.progress import progress  # noqa: E402
 from benchmark.sensors.bev import CLASSES  # noqa: E402
 from benchmark.train.loop import (TrainConfig, autocast, batch_indices, bev_iou, check_depth_data,  # noqa: E402
                                   check_phases, collate, count_bev, one_cycle, optimizer_for, resolve_precision,
                                   seed_everything, split_shards)
+from benchmark.typed import PROFILE_NAMES, build  # noqa: E402
 
 FIELDS = ("image", "bev", "centre", "offset")  # and DEPTH where the data set holds it
 # The single-frame MILE with the camera as its only input: the BEV ResNet still has its route and

@@ -1,5 +1,6 @@
 """Agents that are not in the package, by import path: `module:Class` (importable, e.g.
-`examples.red_brake:RedBrake`) or `path/to/file.py:Class` (docs/agents.md has the protocol).
+`examples.red_brake:RedBrake`) or `path/to/file.py:Class` (docs/agents.md has the protocol;
+benchmark/evaluate/agent_import.py finds the class).
 
 A user's class is built per route as `Class(sensors, policy_hz, **kwargs)` and driven as
 `agent(obs, env) -> action` once per tick; `Slots` keeps one per slot so that the closed loop
@@ -8,58 +9,16 @@ an array of two finite numbers, `[acceleration, steering]`, each in [-1, 1]."""
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
-import inspect
-import sys
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from benchmark.evaluate.agent_import import AgentError, load_class
 from benchmark.sensors.suite import SensorConfig
 
 
 SENSED = ("image", "route_map", "speed", "bev", "lidar", "route")  # what a car's own sensors and its
 # navigation give; the env's "vehicles" and "light" are privileged state, for privileged agents only
-
-
-class AgentError(ValueError):
-    """A user's agent that cannot be loaded, does not follow the protocol, or acts out of range."""
-
-
-def is_import_path(name: str) -> bool:
-    return ":" in name
-
-
-def load_class(spec: str) -> type:
-    """The class `spec` names (`module:Class` or `file.py:Class`); AgentError says what is wrong."""
-    target, _, name = spec.rpartition(":")
-    if not target or not name:
-        raise AgentError(f"agent {spec!r}: expected module:Class or path/to/file.py:Class")
-    try:
-        if target.endswith(".py"):
-            path = Path(target)
-            if not path.is_file():
-                raise AgentError(f"agent {spec!r}: no file {target}")
-            module_name = f"mile_bench_user_agent_{path.stem}"
-            loader = importlib.util.spec_from_file_location(module_name, path)
-            module = importlib.util.module_from_spec(loader)
-            sys.modules[module_name] = module
-            loader.loader.exec_module(module)
-        else:
-            module = importlib.import_module(target)
-    except AgentError:
-        raise
-    except Exception as err:  # the user's module failed to import: say how, on one line
-        raise AgentError(f"agent {spec!r}: importing {target} failed: {type(err).__name__}: {err}") from None
-    cls = getattr(module, name, None)
-    if not inspect.isclass(cls):
-        found = [n for n, v in vars(module).items() if inspect.isclass(v) and v.__module__ == module.__name__]
-        raise AgentError(f"agent {spec!r}: {target} has no class {name}; its classes: {', '.join(found) or 'none'}")
-    if not any("__call__" in vars(c) for c in cls.__mro__):
-        raise AgentError(f"agent {spec!r}: {name} has no __call__(obs, env) -> action")
-    return cls
 
 
 def check_action(action: Any, spec: str) -> np.ndarray:

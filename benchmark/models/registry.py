@@ -13,11 +13,11 @@ from typing import Any, Callable
 from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
-from benchmark.config import ConfigError, build
 from benchmark.models.trainable import Trainable
 from benchmark.sensors.bev import camera_view
 from benchmark.sensors.camera import extrinsics, intrinsics
 from benchmark.sensors.suite import SensorConfig
+from benchmark.typed import ConfigError, build
 
 
 @dataclass(frozen=True)

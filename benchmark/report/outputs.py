@@ -21,8 +21,9 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from benchmark.report import bootstrap, plots, skills_table, tables
-from benchmark.report.reference import load_reference, reference_summary
+from benchmark.report.reference import reference_summary
 from benchmark.report.stats import column, group_key, summarise
+from benchmark.specs.paper_reference import load_reference
 from benchmark.specs.schema import Render, Spec, Variant
 
 MODE_LABELS = {"reset": "Reset state", "recurrent": "Fully recurrent", "recurrent_noise": "Recurrent+noise"}

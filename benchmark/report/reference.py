@@ -1,27 +1,16 @@
-"""The paper's numbers, paper_tables/reference/<id>.json (format in that folder's README), as a
-summary with the columns of benchmark.report.stats (keys, label, <metric>_mean, <metric>_std), so
-that "paper vs ours" is a match on the row keys."""
+"""The paper's numbers, paper_tables/reference/<id>.json (format in that folder's README; read by
+benchmark.specs.paper_reference, where a spec checks them too), as a summary with the columns of
+benchmark.report.stats (keys, label, <metric>_mean, <metric>_std), so that "paper vs ours" is a
+match on the row keys."""
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Sequence
-from pathlib import Path
 
 import pandas as pd
 
 from benchmark.report.stats import column
-
-
-def load_reference(name: str, directory: Path) -> dict:
-    """The parsed reference file `directory/<name>.json`; a file without columns or rows is an error."""
-    path = Path(directory) / f"{name}.json"
-    data = json.loads(path.read_text())
-    for key in ("columns", "rows"):
-        if key not in data:
-            raise ValueError(f"{path}: a paper reference needs {key!r}")
-    return data
 
 
 def reference_summary(reference: dict, keys: Sequence[str]) -> pd.DataFrame:

@@ -26,7 +26,7 @@ import pandas as pd
 
 from benchmark.report.bootstrap import n_text, row_statistics
 from benchmark.report.frame import evaluations_from_records, routes_from_records
-from benchmark.report.reference import load_reference
+from benchmark.specs.paper_reference import load_reference
 from benchmark.specs.paths import REFERENCE_DIR, SPECS_DIR
 from benchmark.specs.plan import expand
 from benchmark.specs.schema import load_spec

@@ -14,6 +14,7 @@ import numpy as np
 from benchmark.metrics import V_MAX
 from benchmark.sim import lane_change
 from benchmark.sim.driver import Driver, DriverParams
+from benchmark.sim.privileged import PRIVILEGED
 from benchmark.sim.vehicle import MAX_ACCELERATION, MAX_STEERING
 
 EXPERT_PARAMS = DriverParams(max_speed=V_MAX)  # the background drivers' rules at Roach's target speed
@@ -63,4 +64,4 @@ class LaneKeeper:
         return to_action(ego.command_for(acceleration), self.driver.steering(ego, pts, dist))
 
 
-AGENTS = {"expert": Expert, "lane_keeper": LaneKeeper}
+AGENTS = dict(zip(PRIVILEGED, (Expert, LaneKeeper), strict=True))  # their names: benchmark/sim/privileged.py

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from benchmark.config import read_yaml
+from benchmark.typed import read_yaml
 
 TOWN_DIR = Path(__file__).parent / "towns"
 
@@ -175,6 +175,14 @@ def check_town(name_or_path: str | Path) -> None:
             raise TownError(f"town file {name_or_path}: no such file")
     elif str(name_or_path) not in available_towns():
         raise TownError(unknown("town", str(name_or_path), available_towns()) + ", or a path to a town .yaml file")
+
+
+def shipped_route_count(name: str) -> int:
+    """The routes of shipped town `name` (TownError naming the valid ones for another name), counted
+    in its file without building its lanes, so that a spec checks its route indices without
+    highway-env. tests/test_spec_imports.py loads each shipped town whole and compares."""
+    check_town(name)
+    return len(read_yaml(TOWN_DIR / f"{name}.yaml", TownError, f"town file {name}")["routes"])
 
 
 def load_town(name_or_path: str | Path) -> Town:

@@ -16,8 +16,8 @@ from pathlib import Path
 
 from benchmark.cli import add_profile
 from benchmark.drive import agent_kwargs, check_output, video_config
+from benchmark.evaluate.agent_import import AgentError
 from benchmark.evaluate.agents import CheckpointError
-from benchmark.evaluate.user_agents import AgentError
 from benchmark.sim.town import TownError
 from benchmark.skills.scenario import ScenarioError, available_skills
 from benchmark.skills.suite import run_skills

@@ -19,7 +19,6 @@ from typing import Any
 
 import numpy as np
 
-from benchmark.config import read_yaml
 from benchmark.sim.env import road_map_of
 from benchmark.sim.road_map import RoadMap
 from benchmark.sim.signals import GREEN, RED, YELLOW
@@ -27,6 +26,7 @@ from benchmark.sim.town import TownError, check_town, unknown
 from benchmark.sim.vehicle import Car
 from benchmark.sim.weather import WEATHERS
 from benchmark.skills.rules import NEEDS, RULES
+from benchmark.typed import read_yaml
 
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 STATES = (GREEN, YELLOW, RED)

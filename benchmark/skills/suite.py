@@ -17,9 +17,10 @@ from pathlib import Path
 from statistics import median
 from typing import Any, Callable
 
+from benchmark.evaluate.agent_import import is_import_path, load_class
 from benchmark.evaluate.agents import MileAgent, Privileged, load_checkpoint
 from benchmark.evaluate.baseline_agents import BaselineAgent
-from benchmark.evaluate.user_agents import Slots, is_import_path, load_class
+from benchmark.evaluate.user_agents import Slots
 from benchmark.evaluate.video import RouteVideo, VideoConfig
 from benchmark.models.registry import BASELINES
 from benchmark.profiles import Profile, get_profile

@@ -25,11 +25,11 @@ import submitit
 from submitit.core.utils import FailedJobError
 from tqdm import tqdm
 
-from benchmark.config import CONF_DIR, build
 from benchmark.cores import usable_cores
 from benchmark.specs.plan import Unit, unit_from, unit_to
 from benchmark.specs.records import read_json, write_json
 from benchmark.specs.units import Context, execute, unit_threads
+from benchmark.typed import CONF_DIR, build
 
 LAUNCHERS = tuple(sorted(p.stem for p in (CONF_DIR / "launcher").glob("*.yaml")))
 POLL_SECONDS = 0.5  # result files are looked for this often (a file system call, cheap)

@@ -3,7 +3,9 @@
 A spec names what it reproduces, its variants (each a list of hydra overrides on the base
 config, or a privileged agent such as the expert), the seeds, where and how the models are
 evaluated, and how the results render. It is validated whole before anything runs: an unknown
-key names the allowed ones, a bad value says what is allowed (SpecError, exit code 2).
+key names the allowed ones, a bad value says what is allowed (SpecError, exit code 2). Validating
+imports no simulator, torch or pandas: only a user's agent or town file, which must be loaded to be
+checked, brings its own.
 """
 
 from __future__ import annotations
@@ -13,12 +15,15 @@ from dataclasses import MISSING, dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from benchmark.config import ConfigError, build, read_yaml
+from benchmark.evaluate.agent_import import AgentError, is_import_path, load_class
 from benchmark.evaluate.modes import MODES
-from benchmark.evaluate.user_agents import AgentError, is_import_path, load_class
-from benchmark.sim.expert import AGENTS as PRIVILEGED
-from benchmark.sim.town import TownError, repeated_key, unknown
+from benchmark.sim.privileged import PRIVILEGED
+from benchmark.sim.town import TownError, is_town_path, repeated_key, shipped_route_count, unknown
 from benchmark.sim.weather import TEST_WEATHERS, TRAIN_WEATHERS, WEATHERS
+from benchmark.specs.paper_reference import load_reference
+from benchmark.specs.paths import REFERENCE_DIR
+from benchmark.specs.skill_files import shipped
+from benchmark.typed import PROFILE_NAMES, ConfigError, build, read_yaml
 
 # metric key -> (the paper's column header, higher is better)
 METRICS: dict[str, tuple[str, bool]] = {
@@ -154,7 +159,7 @@ def _normalise(data: Any) -> Any:
 
 def _required(cls: type, data: Any, where: str) -> None:
     """A mapping where a spec's dataclass is, with every key it has no default for, at every level:
-    config.build would stop at a missing key with a bare TypeError, and pass a null on as None."""
+    typed.build would stop at a missing key with a bare TypeError, and pass a null on as None."""
     if not isinstance(data, dict):
         raise SpecError(f"{where}: expected a mapping of {', '.join(f.name for f in fields(cls))}, got {data!r}")
     hints = typing.get_type_hints(cls)
@@ -198,8 +203,6 @@ def validate(data: dict) -> Spec:
                                 f"list, got {value!r}")
         if v.agent != "model" and v.overrides_for_all():
             raise SpecError(f"variants.{v.name}: a privileged agent ({v.agent}) takes no overrides")
-        from benchmark.profiles import PROFILE_NAMES
-
         for name in v.profiles:
             if name not in PROFILE_NAMES:
                 raise SpecError(f"variants.{v.name}.profiles: " + unknown("profile", name, list(PROFILE_NAMES)))
@@ -218,13 +221,11 @@ def validate(data: dict) -> Spec:
 
 
 def _check_eval(ev: EvalSettings) -> None:
-    from benchmark.sim.env import road_map_of
-
     if not ev.settings:
         raise SpecError("eval.settings: needs at least one town")
     for s in ev.settings:
         try:
-            count = len(road_map_of(s.town).town.routes)  # a name or a town file, checked whole
+            count = _route_count(s.town)
         except TownError as err:
             raise SpecError(f"eval.settings.town: {err}") from None
         bad = [r for r in s.routes or () if not 0 <= r < count]
@@ -239,6 +240,16 @@ def _check_eval(ev: EvalSettings) -> None:
     bad = [r for r in ev.imagination_ratios if not 0.0 <= r < 1.0]
     if bad:
         raise SpecError(f"eval.imagination_ratios: each must be in [0, 1), got {bad[0]}")
+
+
+def _route_count(town: str) -> int:
+    """The routes of a town name or file. A town file is checked whole, as an evaluation loads it:
+    its lanes need highway-env (benchmark.sim.env). A shipped town's routes are counted in its file."""
+    if is_town_path(town):
+        from benchmark.sim.env import road_map_of
+
+        return len(road_map_of(town).town.routes)
+    return shipped_route_count(town)
 
 
 def _check_render(r: Render, variants: list[str]) -> None:
@@ -259,14 +270,10 @@ def _check_render(r: Render, variants: list[str]) -> None:
         if r.relative_to not in variants:
             raise SpecError(f"{where}.relative_to: " + unknown("variant", r.relative_to, variants))
     if r.reference is not None:
-        from benchmark.specs.paths import REFERENCE_DIR
-
         if not (REFERENCE_DIR / f"{r.reference}.json").exists():
             known = sorted(p.stem for p in REFERENCE_DIR.glob("*.json"))
             raise SpecError(f"{where}.reference: " + unknown("paper reference", r.reference, known))
         if r.relative_to is not None:
-            from benchmark.report.reference import load_reference
-
             if not any(row.get("variant") == r.relative_to for row in load_reference(r.reference, REFERENCE_DIR)["rows"]):
                 raise SpecError(f"{where}.relative_to: the paper reference {r.reference} has no {r.relative_to} row "
                                 f"to divide its rewards by")
@@ -274,8 +281,6 @@ def _check_render(r: Render, variants: list[str]) -> None:
 
 def _check_skills(spec: Spec) -> None:
     """Shipped skill names, at least one instance each, and a skills table only with skills to show."""
-    from benchmark.specs.skill_files import shipped
-
     if spec.skills is not None:
         allowed = shipped()
         for name in spec.skills.skills:

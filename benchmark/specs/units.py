@@ -171,7 +171,7 @@ def _train(unit: Unit, ctx: Context) -> dict:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from omegaconf import OmegaConf
 
-    from benchmark.evaluate.on_policy import student_driver
+    from benchmark.evaluate.student import student_driver
     from benchmark.train.loop import train
 
     cache = Path(ctx.cache)
@@ -188,10 +188,11 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
 
+    from benchmark.evaluate.agent_import import is_import_path
     from benchmark.evaluate.agents import MileAgent, Privileged, load_checkpoint
     from benchmark.evaluate.baseline_agents import BaselineAgent
     from benchmark.evaluate.closed_loop import drive_routes
-    from benchmark.evaluate.user_agents import Slots, is_import_path
+    from benchmark.evaluate.user_agents import Slots
     from benchmark.profiles import get_profile
 
     torch.set_num_threads(EVALUATION_THREADS)

@@ -10,7 +10,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its t
 from pathlib import Path  # noqa: E402
 
 from benchmark.config import ConfigError, compose  # noqa: E402
-from benchmark.evaluate.on_policy import student_driver  # noqa: E402  (the entry point wires the loop to a driver)
+from benchmark.evaluate.student import student_driver  # noqa: E402  (the entry point wires the loop to a driver)
 from benchmark.sim.town import TownError  # noqa: E402
 from benchmark.train.loop import TrainingError, check_config, train  # noqa: E402
 

@@ -31,7 +31,6 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from benchmark import kernels
-from benchmark.config import ConfigError, build, typed
 from benchmark.data.collection import DataConfig, DriverFactory, collect
 from benchmark.data.dataset import SequenceDataset
 from benchmark.models.losses import kl_balancing
@@ -43,6 +42,7 @@ from benchmark.progress import progress
 from benchmark.sensors.bev import CLASSES
 from benchmark.train.checkpoint import TrainingError, save_atomic
 from benchmark.train.ppo import coach_summary, fine_tune
+from benchmark.typed import ConfigError, build, typed
 
 VALIDATION_FRACTION = 0.1
 CHECKPOINT = "checkpoint.pt"
@@ -331,7 +331,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     """Train cfg.model on the profile's data into `out`, phase by phase: the offline phases on the
     expert data (a teacher's, then its student's), PPO of a teacher after its phase where the model
     has it, then each on-policy round on the data it collects; resumes from out/checkpoint.pt. A
-    model with on-policy rounds needs `make_driver` (benchmark.evaluate.on_policy.student_driver)."""
+    model with on-policy rounds needs `make_driver` (benchmark.evaluate.student.student_driver)."""
     check_config(cfg)
     tcfg = build(TrainConfig, cfg.train, "train")
     profile = profile_from(cfg)
