@@ -420,18 +420,18 @@ def bench_ppo(checkpoint: str, steps: int) -> None:
     import torch
 
     from benchmark.evaluate.agents import load_checkpoint
-    from benchmark.train import ppo
+    from benchmark.models.baselines import roach_ppo
 
     torch.set_num_threads(1)
     model, profile, _ = load_checkpoint(checkpoint)
     cfg = replace(model.ppo, rollout_steps=steps)
-    data = ppo.ppo_episodes(profile.data)
+    data = roach_ppo.ppo_episodes(profile.data)
     optimizer = torch.optim.Adam(model.coach.parameters(), lr=cfg.lr)
     start = time.perf_counter()
-    batch, _, stats = ppo.rollout(model.coach, data, steps, 0, model.cfg.gamma)
+    batch, _, stats = roach_ppo.rollout(model.coach, data, steps, 0, model.cfg.gamma)
     rollout_s = time.perf_counter() - start
     start = time.perf_counter()
-    update = ppo.update(model.coach.train(), optimizer, batch, cfg, model.cfg.gamma)
+    update = roach_ppo.update(model.coach.train(), optimizer, batch, cfg, model.cfg.gamma)
     update_s = time.perf_counter() - start
     n = len(batch["reward"])
     print(f"PPO benchmark, {checkpoint} (profile {profile.name}), one thread, Roach's settings, {n} transitions")

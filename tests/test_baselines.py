@@ -20,7 +20,7 @@ from benchmark.evaluate.baseline_agents import BaselineAgent, Creep, CreepConfig
 from benchmark.evaluate.closed_loop import drive_route, drive_routes
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.evaluate.student import student_driver
-from benchmark.models.baselines import targets
+from benchmark.models.baselines import roach_ppo, targets
 from benchmark.models.baselines.roach import Heads, mean_action
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import BASELINES, build_model, model_config
@@ -29,7 +29,6 @@ from benchmark.sensors.frames import to_pixels, world_to_ego
 from benchmark.sim.expert import Expert, from_action
 from benchmark.specs.plan import expand
 from benchmark.specs.schema import load_spec
-from benchmark.train import ppo
 from benchmark.train.loop import CHECKPOINT, TrainingError, on_policy_data, seed_everything, train
 
 SPECS = Path(__file__).parent.parent / "ablations"
@@ -276,7 +275,7 @@ def test_gae_is_the_discounted_sum_of_td_errors_within_each_episode():
     n, gamma, lam = 9, 0.9, 0.8
     rewards, values, next_values = (torch.tensor(rng.normal(size=n), dtype=torch.float32) for _ in range(3))
     ends = torch.tensor([0, 0, 1, 0, 0, 0, 1, 0, 1], dtype=torch.float32)  # three episodes
-    advantages, returns = ppo.gae(rewards, values, next_values, ends, gamma, lam)
+    advantages, returns = roach_ppo.gae(rewards, values, next_values, ends, gamma, lam)
     delta = rewards + gamma * next_values - values  # next_values: the value of each transition's next state
     for t in range(n):
         end = t + int(np.argmax(ends[t:].numpy() > 0))
@@ -305,17 +304,27 @@ def test_the_roach_coach_fine_tunes_with_ppo_before_its_student(data_root, tmp_p
     start = {k: v.clone() for k, v in model.coach.state_dict().items()}
     (tmp_path / "whole").mkdir()
     torch.manual_seed(0)
-    ppo.fine_tune(model, data, tmp_path / "whole", quiet=True)
+    roach_ppo.fine_tune(model, data, tmp_path / "whole", quiet=True)
     whole = {k: v.clone() for k, v in model.coach.state_dict().items()}
     model.coach.load_state_dict(start)
     (tmp_path / "killed").mkdir()
     torch.manual_seed(0)
     model.ppo = replace(model.ppo, iterations=1)
-    ppo.fine_tune(model, data, tmp_path / "killed", quiet=True)  # a run killed after its first iteration
+    roach_ppo.fine_tune(model, data, tmp_path / "killed", quiet=True)  # a run killed after its first iteration
     model.coach.load_state_dict(start)  # the process dies: what is left is ppo.pt
     model.ppo = replace(model.ppo, iterations=2)
-    ppo.fine_tune(model, data, tmp_path / "killed", quiet=True)
+    roach_ppo.fine_tune(model, data, tmp_path / "killed", quiet=True)
     assert all(torch.equal(whole[k], v) for k, v in model.coach.state_dict().items())
+
+
+def test_roach_declares_its_coach_s_ppo_as_a_phase_between_the_coach_s_and_the_agent_s():
+    """The phases a training runs, by name: the coach's PPO takes none of the loop's steps, the
+    on-policy rounds follow the offline steps."""
+    cfg = compose(["profile=ci", "model=roach", PPO, "+model.on_policy.rounds=2", "+model.on_policy.steps=3"])
+    phases = build_model(cfg.model, get_profile("ci").sensors).phases(10)
+    assert [(p.name, p.kind, p.begin, p.end, p.round) for p in phases] == [
+        ("teacher", "offline", 0, 5, 0), ("coach_ppo", "reinforcement", 5, 5, 0), ("student", "offline", 5, 10, 0),
+        ("on_policy_1", "on_policy", 10, 13, 1), ("on_policy_2", "on_policy", 13, 16, 2)]
 
 
 @pytest.mark.parametrize("name, teacher", [("lbc", "teacher"), ("roach", "coach")])

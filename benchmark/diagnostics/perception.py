@@ -41,6 +41,7 @@ from benchmark.data.dataset import DEPTH, SequenceDataset, ShardError  # noqa: E
 from benchmark.models.lift_splat import depth_bin  # noqa: E402
 from benchmark.models.losses import bev_losses, depth_loss  # noqa: E402
 from benchmark.models.registry import build_model  # noqa: E402
+from benchmark.models.trainable import OFFLINE, Phase  # noqa: E402
 from benchmark.profiles import profile_from  # noqa: E402
 from benchmark.progress import progress  # noqa: E402
 from benchmark.sensors.bev import CLASSES  # noqa: E402
@@ -85,7 +86,7 @@ def train_probe(model, tcfg: TrainConfig, data: SequenceDataset, steps: int, see
                 device: torch.device, quiet: bool = False) -> list[float]:
     """`steps` steps of batch_size x sequence_length frames; returns the loss of each step."""
     optimizer = optimizer_for(model, tcfg)
-    scheduler = one_cycle(optimizer, tcfg, [steps], 0)
+    scheduler = one_cycle(optimizer, tcfg, steps)
     pool, batch = list(range(len(data))), tcfg.batch_size * tcfg.sequence_length
     losses = []
     model.train()
@@ -144,7 +145,7 @@ def probe(profile: str, steps: int, seed: int, data_root: Path, threads: int = 1
     cfg = compose([f"profile={profile}", *CAMERA_ONLY, *overrides])
     check_depth_data(cfg)
     prof, tcfg = profile_from(cfg), replace(build(TrainConfig, cfg.train, "train"), steps=steps)
-    check_phases([steps], tcfg)  # a warm-up of exactly one step cannot be scheduled
+    check_phases([Phase("offline", OFFLINE, 0, steps)], tcfg)  # a warm-up of exactly one step cannot be scheduled
     kernels.use(prof.kernels)  # before the first tensor operation
     torch.set_num_threads(threads)
     device = torch.device("cpu")

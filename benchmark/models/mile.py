@@ -112,11 +112,6 @@ class Mile(Trainable):
         self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
 
     # ---------------------------------------------------------------- parts
-    def phase_ends(self, steps: int) -> list[int]:
-        """One offline phase, then each on-policy round's (docs/deviations.md: four rounds on the
-        small profile, none on the others)."""
-        return [steps, *self.on_policy.ends(steps)]
-
     def normalise(self, image: torch.Tensor) -> torch.Tensor:
         """uint8 image -> the ImageNet-normalised float input of the image encoder."""
         return (image.float() / 255.0 - self.mean) / self.std

@@ -1,7 +1,8 @@
 """On-policy rounds (DAgger): after the offline phases the model itself drives, the expert labels
 what it sees, and the model trains on the expert data plus every round's so far. LBC's on-policy
 stage and Roach's rounds; for MILE four rounds on the small profile only (the paper trains it offline).
-The training loop runs the rounds (benchmark/train/loop.py); a model declares them here."""
+The training loop runs the rounds (benchmark/train/loop.py); a model declares them here, and
+`Trainable.on_policy_phases` makes them phases of its training."""
 
 from __future__ import annotations
 
@@ -29,7 +30,3 @@ class OnPolicyConfig:
             least = 0 if name == "rounds" else 1
             if getattr(self, name) < least:
                 raise ConfigError(f"model.on_policy.{name} must be at least {least}, got {getattr(self, name)}")
-
-    def ends(self, steps: int) -> list[int]:
-        """The steps where each round's phase ends, after the offline `steps`."""
-        return [steps + r * self.steps for r in range(1, self.rounds + 1)]

@@ -1,16 +1,19 @@
 """What the training loop (benchmark/train/loop.py) asks of a model: `Trainable`, the base of every
 model, its defaults those of a model that trains offline in one phase on windows of T frames of
-every shard field and is scored by its actions. A model overrides what it needs:
+every shard field and is scored by its actions, and `Phase`, one phase of its training. A model
+overrides what it needs:
 
   losses(batch)      the losses of a batch of windows, with their sum as "total" (required)
   forward(batch)     {"action": (B x frames, 2)} for the open-loop scores (required unless `validation`)
   fields             the shard fields it reads
   window(T)          frames per training item, when its targets need frames after the T it acts on
-  phase_ends(steps)  where each training phase ends (a teacher, then its student; each gets its own
-                     OneCycle schedule); after `steps`, one phase per on-policy round
+  phases(steps)      its training's phases in order: the offline ones over `steps` (a teacher's, then
+                     its student's), each with its own OneCycle schedule; a reinforcement phase
+                     between them (Roach's coach's PPO); after `steps`, one per on-policy round
   set_progress(p)    the share of training done, told before every step
   on_policy          DAgger rounds: the model drives, the expert labels (benchmark/models/on_policy.py)
-  ppo                RL fine-tuning of a teacher in the simulator after its first phase (Roach's coach)
+  reinforce(phase, data, out, quiet), reinforcement_summary(phase, out)
+                     a reinforcement phase's training in the simulator, and what it reports
   validation(batch)  its own open-loop scores, where it outputs no action (LAV's waypoints)
   view               (S, S) bool, the BEV cells whose labels it learns and is scored on (the rest read
                      as background: benchmark.data.dataset.hide_unseen); None, all of them
@@ -19,7 +22,9 @@ every shard field and is scored by its actions. A model overrides what it needs:
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Protocol
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -29,17 +34,39 @@ from torch import nn
 from benchmark.data.dataset import FIELDS
 from benchmark.models.on_policy import OnPolicyConfig
 
+if TYPE_CHECKING:
+    from benchmark.data.collection import DataConfig
 
-class Ppo(Protocol):
-    """What the loop reads of a model's PPO settings (Roach's: benchmark/models/baselines/roach.py)."""
+OFFLINE, ON_POLICY, REINFORCEMENT = "offline", "on_policy", "reinforcement"
 
-    iterations: int
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of a training: the loop's steps `begin` to `end` (the run's step counts), what
+    the loop does in them by `kind`:
+
+      offline        steps on the expert data
+      on_policy      on-policy round `round` (1, 2, ...): its episodes collected at its start with
+                     the model at the wheel, then steps on the expert data and every round's so far
+      reinforcement  no steps of the loop (begin = end): the model trains itself in the simulator
+                     (`Trainable.reinforce`) and reports under `name` in the run's result
+
+    `name` says which it is ("teacher", "coach_ppo", "on_policy_2")."""
+
+    name: str
+    kind: Literal["offline", "on_policy", "reinforcement"]
+    begin: int
+    end: int
+    round: int = 0
+
+    @property
+    def steps(self) -> int:
+        return self.end - self.begin
 
 
 class Trainable(nn.Module, ABC):
     fields: tuple[str, ...] = FIELDS
     on_policy: OnPolicyConfig = OnPolicyConfig()
-    ppo: Ppo | None = None
     view: np.ndarray | None = None
 
     @abstractmethod
@@ -49,11 +76,29 @@ class Trainable(nn.Module, ABC):
     def window(self, T: int) -> int:
         return T
 
-    def phase_ends(self, steps: int) -> list[int]:
-        return [steps, *self.on_policy.ends(steps)]
+    def phases(self, steps: int) -> list[Phase]:
+        """One offline phase, then each on-policy round's."""
+        return [Phase("offline", OFFLINE, 0, steps), *self.on_policy_phases(steps)]
+
+    def on_policy_phases(self, steps: int) -> list[Phase]:
+        """A phase of `on_policy.steps` per round, after the offline `steps`."""
+        n = self.on_policy.steps
+        return [Phase(f"on_policy_{r}", ON_POLICY, steps + (r - 1) * n, steps + r * n, round=r)
+                for r in range(1, self.on_policy.rounds + 1)]
 
     def set_progress(self, progress: float) -> None:
         """Nothing to switch by default."""
+
+    def reinforce(self, phase: Phase, data: DataConfig, out: Path, quiet: bool) -> None:
+        """A reinforcement phase: train in the simulator, on episodes of `data`'s settings, going on
+        from what an earlier process of the run left in `out`."""
+        raise NotImplementedError(f"{type(self).__name__} declares the reinforcement phase {phase.name!r} "
+                                  "but no `reinforce`")
+
+    def reinforcement_summary(self, phase: Phase, out: Path) -> dict:
+        """What a reinforcement phase reports in the run's result, from what it left in `out`."""
+        raise NotImplementedError(f"{type(self).__name__} declares the reinforcement phase {phase.name!r} "
+                                  "but no `reinforcement_summary`")
 
     def validation(self, batch: dict[str, torch.Tensor]) -> dict[str, float] | None:
         """None: the loop scores the actions of `forward(batch)`."""

@@ -8,11 +8,14 @@ states travel in the checkpoint. A finished run resumed with more phases (more o
 goes on as the run planned with them would have.
 
 A model is a `Trainable` (benchmark/models/trainable.py: its losses, fields, window, phases, on-policy
-rounds, PPO and validation). `train` runs its phases in order: the offline ones on the expert data
-(`Run.phase_to_end`), PPO of a teacher after its phase (Roach's coach: train/ppo.py), then each
-on-policy round, whose data is collected at its start, with the checkpoint written there, by the
-agent that `make_driver` builds from the run folder (the caller supplies it, as this loop never
-drives).
+rounds and validation). `train` runs the phases that the model declares (`Phase`), in order, each
+by its kind: an offline phase (a teacher's, its student's) takes its steps on the expert data
+(`Run.phase_to_end`), with its own OneCycle schedule; a reinforcement phase takes none, the model
+training itself in the simulator (`Trainable.reinforce`: Roach's coach's PPO) from where the
+phase before left it; an on-policy round first collects its data, with the checkpoint written at
+its start, by the agent that `make_driver` builds from the run folder (the caller supplies it, as
+this loop never drives), then takes its steps on the expert data and every round's so far. A
+resumed run skips the phases done.
 """
 
 from __future__ import annotations
@@ -31,17 +34,16 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from benchmark import kernels
+from benchmark.checkpoint import TrainingError, save_atomic
 from benchmark.data.collection import DataConfig, DriverFactory, collect
 from benchmark.data.dataset import SequenceDataset
 from benchmark.models.losses import kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
-from benchmark.models.trainable import Trainable
+from benchmark.models.trainable import ON_POLICY, REINFORCEMENT, Phase, Trainable
 from benchmark.profiles import profile_from
 from benchmark.progress import progress
 from benchmark.sensors.bev import CLASSES
-from benchmark.train.checkpoint import TrainingError, save_atomic
-from benchmark.train.ppo import coach_summary, fine_tune
 from benchmark.typed import ConfigError, build, typed
 
 VALIDATION_FRACTION = 0.1
@@ -207,28 +209,27 @@ def trim_log(path: Path, step: int) -> None:
     os.replace(tmp, path)
 
 
-def check_phases(ends: list[int], tcfg: TrainConfig) -> None:
+def stepping(phases: list[Phase]) -> list[Phase]:
+    """The phases that take the loop's steps, each on its own OneCycle schedule: all but the
+    reinforcement ones."""
+    return [phase for phase in phases if phase.kind != REINFORCEMENT]
+
+
+def check_phases(phases: list[Phase], tcfg: TrainConfig) -> None:
     """OneCycleLR divides by its warm-up's length, pct_start x steps - 1 steps: a phase whose
     warm-up is exactly one step cannot be scheduled."""
-    begins = [0, *ends[:-1]]
-    for k, (begin, end) in enumerate(zip(begins, ends)):
-        if float(tcfg.pct_start * (end - begin)) - 1 == 0:
-            raise ConfigError(f"train.steps={tcfg.steps}: training phase {k + 1} of {len(ends)} would have "
-                              f"{end - begin} steps, whose warm-up (train.pct_start={tcfg.pct_start}) is exactly "
+    scheduled = stepping(phases)
+    for k, phase in enumerate(scheduled):
+        if float(tcfg.pct_start * phase.steps) - 1 == 0:
+            raise ConfigError(f"train.steps={tcfg.steps}: training phase {k + 1} of {len(scheduled)} would have "
+                              f"{phase.steps} steps, whose warm-up (train.pct_start={tcfg.pct_start}) is exactly "
                               f"one step, which OneCycleLR cannot schedule; change train.steps or train.pct_start")
 
 
-def phase_of(step: int, ends: list[int]) -> int:
-    """The training phase that `step` falls in (the last once training is done)."""
-    return next((i for i, end in enumerate(ends) if step < end), len(ends) - 1)
-
-
-def one_cycle(optimizer: torch.optim.Optimizer, tcfg: TrainConfig, ends: list[int],
-              phase: int) -> torch.optim.lr_scheduler.OneCycleLR:
-    """A OneCycle schedule over one phase's steps: a teacher trained during the first phase of one
+def one_cycle(optimizer: torch.optim.Optimizer, tcfg: TrainConfig, steps: int) -> torch.optim.lr_scheduler.OneCycleLR:
+    """A OneCycle schedule over one phase's `steps`: a teacher trained during the first phase of one
     long cycle would see only its warm-up and never anneal."""
-    begin = ends[phase - 1] if phase else 0
-    return torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=tcfg.lr, total_steps=max(ends[phase] - begin, 1),
+    return torch.optim.lr_scheduler.OneCycleLR(optimizer, max_lr=tcfg.lr, total_steps=max(steps, 1),
                                                pct_start=tcfg.pct_start)
 
 
@@ -239,40 +240,51 @@ def on_policy_data(data: DataConfig, on_policy: OnPolicyConfig, r: int) -> DataC
 
 
 class Run:
-    """One training run's state between steps: model, optimiser, schedule, step, last losses, and
-    where it logs and checkpoints."""
+    """One training run's state between steps: model, optimiser, schedule, step, the phase it is
+    in, last losses, and where it logs and checkpoints."""
 
-    def __init__(self, model: Trainable, tcfg: TrainConfig, ends: list[int], out: Path, device: torch.device,
+    def __init__(self, model: Trainable, tcfg: TrainConfig, phases: list[Phase], out: Path, device: torch.device,
                  precision: str, seed: int, quiet: bool) -> None:
-        self.model, self.tcfg, self.ends, self.out, self.device = model, tcfg, ends, out, device
+        self.model, self.tcfg, self.out, self.device = model, tcfg, out, device
+        self.scheduled = stepping(phases)
+        self.ends = {phase.end for phase in self.scheduled}  # logged and checkpointed whatever the intervals
         self.precision, self.seed = precision, seed
         self.optimizer = optimizer_for(model, tcfg)
         self.scaler = torch.amp.GradScaler(device.type, enabled=precision == "fp16" and device.type == "cuda")
         self.path = out / CHECKPOINT
         ckpt = torch.load(self.path, map_location=device, weights_only=False) if self.path.exists() else None
         self.step = ckpt["step"] if ckpt else 0
-        self.phase = phase_of(self.step, ends)
-        self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase)  # sets the lr: before the optimiser's state
+        self.phase = self.phase_at(self.step)
+        self.scheduler = one_cycle(self.optimizer, tcfg, self.phase.steps)  # sets the lr: before the optimiser's state
         self.last: dict[str, float] = {}
         if ckpt:
             model.load_state_dict(ckpt["model"])
             self.optimizer.load_state_dict(ckpt["optimizer"])
             self.scheduler.load_state_dict(ckpt["scheduler"])
-            if self.scheduler.last_epoch >= self.scheduler.total_steps and self.step < ends[-1]:
+            if self.scheduler.last_epoch >= self.scheduler.total_steps and self.step < self.scheduled[-1].end:
                 # A finished run given more phases (say, one more on-policy round): its checkpoint holds
                 # the ended cycle, where a run planned with them switches to the next phase's here.
-                self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase)
+                self.scheduler = one_cycle(self.optimizer, tcfg, self.phase.steps)
             torch.set_rng_state(ckpt["rng"])
             self.last = ckpt["loss"]  # a run resumed at its last step still reports its final loss
         # seconds the run had trained at its checkpoint (a killed run's too): the log and result count the whole run
         self.saved = ckpt.get("seconds", 0.0) if ckpt else 0.0
         self.quiet = quiet
 
+    def phase_at(self, step: int) -> Phase:
+        """The phase whose steps `step` starts (the last once training is done)."""
+        return next((phase for phase in self.scheduled if step < phase.end), self.scheduled[-1])
+
+    def done(self, phase: Phase) -> bool:
+        """Whether the run (a process of it before a resume included) is past `phase`. A
+        reinforcement phase takes no steps: at its step it is not, and goes on from its own state."""
+        return self.step > phase.end if phase.kind == REINFORCEMENT else self.step >= phase.end
+
     def open(self) -> None:
         """The log and progress bar, once the data is known to load: a damaged shard logs nothing."""
         trim_log(self.out / "metrics.jsonl", self.step)
         self.log = open(self.out / "metrics.jsonl", "a")
-        self.bar = progress(self.ends[-1], f"train ({self.precision})", "it", disable=self.quiet,
+        self.bar = progress(self.scheduled[-1].end, f"train ({self.precision})", "it", disable=self.quiet,
                             initial=self.step, every=LOG_EVERY_SECONDS)
         self.start = time.perf_counter() - self.saved  # before any checkpoint of this process
         self.began = self.step  # logged with each line: which process of a resumed run wrote it
@@ -287,11 +299,12 @@ class Run:
                      "scheduler": self.scheduler.state_dict(), "rng": torch.get_rng_state(), "step": self.step,
                      "loss": self.last, "seconds": self.saved}, self.path)
 
-    def phase_to_end(self, data: SequenceDataset, pool: list[int]) -> None:
-        """The steps of the current phase on `data`. Its last step switches to the next phase's
-        schedule before it logs and checkpoints, so a run resumed there starts that phase."""
-        model, tcfg, ends = self.model, self.tcfg, self.ends
-        while self.step < ends[self.phase]:
+    def phase_to_end(self, phase: Phase, data: SequenceDataset, pool: list[int]) -> None:
+        """The steps of `phase` on `data`. Its last step switches to the next phase's schedule
+        before it logs and checkpoints, so a run resumed there starts that phase."""
+        model, tcfg = self.model, self.tcfg
+        self.phase, following = phase, self.scheduled[self.scheduled.index(phase) + 1:]
+        while self.step < phase.end:
             batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, self.step, self.seed)], self.device)
             model.set_progress(self.step / tcfg.steps)
             with autocast(self.device, self.precision):
@@ -309,16 +322,16 @@ class Run:
             self.scaler.update()
             self.scheduler.step()
             self.step += 1
-            if self.step == ends[self.phase] and self.phase + 1 < len(ends):  # the next phase's own schedule
-                self.scheduler = one_cycle(self.optimizer, tcfg, ends, self.phase + 1)
+            if self.step == phase.end and following:  # the next phase's own schedule
+                self.scheduler = one_cycle(self.optimizer, tcfg, following[0].steps)
             self.last = {k: float(v.detach()) for k, v in losses.items()}
             self.bar.set_postfix(loss=f"{self.last['total']:.3f}")
             self.bar.update(1)
-            if self.step % tcfg.log_every == 0 or self.step in ends:
+            if self.step % tcfg.log_every == 0 or self.step in self.ends:
                 self.log.write(json.dumps({"step": self.step, "lr": self.scheduler.get_last_lr()[0], **self.last,
                                            "seconds": self.seconds(), "began_at": self.began}) + "\n")
                 self.log.flush()
-            if self.step % tcfg.checkpoint_every == 0 or self.step in ends:
+            if self.step % tcfg.checkpoint_every == 0 or self.step in self.ends:
                 self.save_checkpoint()
 
     def close(self) -> None:
@@ -328,10 +341,11 @@ class Run:
 
 def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
           make_driver: Callable[[Path], DriverFactory] | None = None) -> dict:
-    """Train cfg.model on the profile's data into `out`, phase by phase: the offline phases on the
-    expert data (a teacher's, then its student's), PPO of a teacher after its phase where the model
-    has it, then each on-policy round on the data it collects; resumes from out/checkpoint.pt. A
-    model with on-policy rounds needs `make_driver` (benchmark.evaluate.student.student_driver)."""
+    """Train cfg.model on the profile's data into `out`, phase by phase (`Trainable.phases`): the
+    offline phases on the expert data (a teacher's, then its student's), a reinforcement phase in
+    the simulator where the model has one (Roach's coach's PPO, between them), then each on-policy
+    round on the data it collects; resumes from out/checkpoint.pt. A model with on-policy rounds
+    needs `make_driver` (benchmark.evaluate.student.student_driver)."""
     check_config(cfg)
     tcfg = build(TrainConfig, cfg.train, "train")
     profile = profile_from(cfg)
@@ -341,12 +355,12 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     T = sequence_length(cfg)
     seed_everything(int(cfg.seed))
     model = kernels.training_layout(profile.kernels, build_model(cfg.model, profile.sensors).to(device))
-    ends = model.phase_ends(tcfg.steps)
-    check_phases(ends, tcfg)  # before anything is written
+    phases = model.phases(tcfg.steps)
+    check_phases(phases, tcfg)  # before anything is written
     on_policy = model.on_policy
-    first_round = len(ends) - on_policy.rounds  # the phase of on-policy round 1
-    if on_policy.rounds and make_driver is None:
-        raise TrainingError(f"{cfg.model.name} has {on_policy.rounds} on-policy rounds: training needs a driver "
+    rounds = [phase for phase in phases if phase.kind == ON_POLICY]
+    if rounds and make_driver is None:
+        raise TrainingError(f"{cfg.model.name} has {len(rounds)} on-policy rounds: training needs a driver "
                             "(run it through python -m benchmark.train or the runner)")
     out.mkdir(parents=True, exist_ok=True)
     (out / "config.yaml").write_text(OmegaConf.to_yaml(cfg))
@@ -354,13 +368,13 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     train_shards, val_shards = split_shards(root)
     window, fields = model.window(T), model.fields
 
-    def training_data(phase: int) -> tuple[SequenceDataset, list[int], list[int]]:
-        """The expert data, and the on-policy data of every round up to this phase's (collected
-        now if missing: the checkpoint on disk is the one the round starts from): the data set,
-        its sampling pool, and each round's frames."""
+    def training_data(phase: Phase) -> tuple[SequenceDataset, list[int], list[int]]:
+        """The expert data, and the on-policy data of every round up to `phase`'s (collected now if
+        missing: the checkpoint on disk is the one the round starts from): the data set, its
+        sampling pool, and each round's frames."""
         shards = list(train_shards)  # names in `root`; the rounds' shards by their absolute paths
         on_policy_frames = []
-        for r in range(1, phase - first_round + 2):
+        for r in range(1, phase.round + 1):
             round_root = collect(on_policy_data(profile.data, on_policy, r), out / f"on-policy-{r}", quiet=quiet,
                                  make_driver=make_driver(out), slots=on_policy.batch)
             manifest = json.loads((round_root / "manifest.json").read_text())
@@ -373,25 +387,27 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz), on_policy_frames
 
     precision = resolve_precision(tcfg.precision, device)
-    run = Run(model, tcfg, ends, out, device, precision, int(cfg.seed), quiet)
-    coach_pending = model.ppo is not None and model.ppo.iterations > 0 and run.step <= ends[0]
-    first = run.phase
-    data, pool, on_policy_frames = training_data(first)
+    run = Run(model, tcfg, phases, out, device, precision, int(cfg.seed), quiet)
+    start = run.phase  # where the run starts or resumes: its data loads before the log opens
+    data, pool, on_policy_frames = training_data(start)
     run.open()
     model.train()
-    for phase in range(first, len(ends)):
-        run.phase = phase
-        if phase > first and phase >= first_round:  # an on-policy round: the student drives first
-            data, pool, on_policy_frames = training_data(phase)
-        if phase == 1 and coach_pending:  # the coach's offline phase is over: PPO in the simulator
-            fine_tune(model, profile.data, out, quiet=quiet)
+    for phase in phases:
+        if run.done(phase):
+            continue
+        if phase.kind == REINFORCEMENT:  # in the simulator, from where the phase before left the model
+            model.reinforce(phase, profile.data, out, quiet)
             run.save_checkpoint()
-        run.phase_to_end(data, pool)
+            continue
+        if phase.kind == ON_POLICY and phase != start:  # the student drives the round's episodes first
+            data, pool, on_policy_frames = training_data(phase)
+        run.phase_to_end(phase, data, pool)
     run.close()
     result = {"final_loss": run.last.get("total", math.nan), "steps": run.step, "precision": precision,
               "train_seconds": run.saved,  # to the last step's checkpoint: a finished run resumed reports it again
               **({"on_policy_frames": on_policy_frames} if on_policy_frames else {}),
-              **({"coach_ppo": coach_summary(out)} if model.ppo is not None and model.ppo.iterations else {}),
+              **{phase.name: model.reinforcement_summary(phase, out)
+                 for phase in phases if phase.kind == REINFORCEMENT},
               **open_loop(model, root, val_shards, window, fields, device, precision)}
     (out / "result.json").write_text(json.dumps(result, indent=1))
     return result

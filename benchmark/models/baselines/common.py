@@ -16,7 +16,7 @@ from benchmark.models.encoder import SPEED_SCALE, RouteEncoder
 from benchmark.models.mile import IMAGE_MEAN, IMAGE_STD, N_CLASSES
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.baselines.targets import FRAME_SECONDS, waypoints
-from benchmark.models.trainable import Trainable
+from benchmark.models.trainable import OFFLINE, Phase, Trainable
 from benchmark.sensors.frames import grid_centres, to_pixels
 
 
@@ -154,11 +154,13 @@ class TeacherStudent(Trainable):
         gradient, so AdamW leaves its weights as they are."""
         return self.progress < self.teacher_share
 
-    def phase_ends(self, steps: int) -> list[int]:
-        """The steps where the teacher's, the student's and each on-policy round's phases end
-        (`teaching` is step / steps < teacher_share, so the teacher has the first
-        ceil(share x steps); the rounds come after `steps`)."""
-        return [math.ceil(self.teacher_share * steps), steps, *self.on_policy.ends(steps)]
+    def phases(self, steps: int) -> list[Phase]:
+        """The teacher's, the student's and each on-policy round's phases (`teaching` is
+        step / steps < teacher_share, so the teacher has the first ceil(share x steps); the rounds
+        come after `steps`)."""
+        switch = math.ceil(self.teacher_share * steps)
+        return [Phase("teacher", OFFLINE, 0, switch), Phase("student", OFFLINE, switch, steps),
+                *self.on_policy_phases(steps)]
 
 
 def spatial_softargmax(heatmaps: torch.Tensor) -> torch.Tensor:

@@ -7,15 +7,18 @@ latent features (feature matching) and its value, beside CILRS's speed predictio
 Roach's coach is trained with PPO in CARLA; ours is first trained from the same expert data: the
 policy by the Beta likelihood of the expert's actions, the value by n-step temporal differences of
 Roach's reward (derived from the shards, `targets.roach_reward`), the expert being the behaviour
-policy; then, where the profile sets `ppo.iterations`, by PPO in the simulator (train/ppo.py).
-The coach trains for the first `teacher_share` of the steps, then the agent learns from
-the frozen coach, in one model and one training loop, and then in Roach's DAgger rounds
-(`on_policy`) on episodes the agent itself drove, the coach labelling its frames.
+policy; then, where the profile sets `ppo.iterations`, by PPO in the simulator (roach_ppo.py), a
+phase of its own between the coach's and the agent's. The coach trains for the first
+`teacher_share` of the steps, then the agent learns from the frozen coach, in one model and one
+training loop, and then in Roach's DAgger rounds (`on_policy`) on episodes the agent itself
+drove, the coach labelling its frames.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import torch
 import torch.nn.functional as F
@@ -28,13 +31,17 @@ from benchmark.models.baselines.common import (CameraEncoder, PerceptionConfig, 
 from benchmark.models.baselines.targets import roach_reward
 from benchmark.models.encoder import SPEED_SCALE
 from benchmark.models.on_policy import OnPolicyConfig
+from benchmark.models.trainable import REINFORCEMENT, Phase
+
+if TYPE_CHECKING:
+    from benchmark.data.collection import DataConfig
 
 EPS = 1e-3  # actions are mapped into (EPS, 1 - EPS) for the Beta likelihood
 
 
 @dataclass(frozen=True)
 class PpoConfig:
-    """PPO fine-tuning of the coach in the simulator (benchmark/train/ppo.py), after its offline
+    """PPO fine-tuning of the coach in the simulator (roach_ppo.py), after its offline
     phase: Roach's settings (its config/agent/ppo/training/ppo.yaml), `iterations` rollouts of
     `rollout_steps` transitions each (0: none)."""
 
@@ -144,6 +151,25 @@ class Roach(TeacherStudent):
 
     def window(self, T: int) -> int:
         return T + self.cfg.value_steps
+
+    def phases(self, steps: int) -> list[Phase]:
+        """The coach's phase, its PPO where `ppo.iterations` asks for it (in the simulator: none
+        of the loop's steps), the agent's, and the on-policy rounds."""
+        coach, *rest = super().phases(steps)
+        ppo = [Phase("coach_ppo", REINFORCEMENT, coach.end, coach.end)] if self.ppo.iterations > 0 else []
+        return [coach, *ppo, *rest]
+
+    def reinforce(self, phase: Phase, data: DataConfig, out: Path, quiet: bool) -> None:
+        """The coach's PPO iterations not done yet (roach_ppo.py: imported here, as it imports this module)."""
+        from benchmark.models.baselines import roach_ppo
+
+        roach_ppo.fine_tune(self, data, out, quiet=quiet)
+
+    def reinforcement_summary(self, phase: Phase, out: Path) -> dict:
+        """The coach's mean return and infractions per PPO iteration."""
+        from benchmark.models.baselines import roach_ppo
+
+        return roach_ppo.coach_summary(out)
 
     def act(self, image: torch.Tensor, route_map: torch.Tensor, speed: torch.Tensor) -> dict[str, torch.Tensor]:
         return {"action": mean_action(self.student(image, route_map, speed)["concentration"])}

@@ -1,4 +1,6 @@
-"""Checkpoints written whole or not at all, and the error that stops a training run."""
+"""Checkpoints written whole or not at all, and the error that stops a training run: shared by
+the training loop (benchmark/train) and a model that trains itself in the simulator (Roach's
+coach, benchmark/models/baselines/roach_ppo.py), which must not import the loop."""
 
 from __future__ import annotations
 

@@ -1,5 +1,6 @@
 """PPO fine-tuning of Roach's coach in the simulator (Zhang et al. 2021 train their coach with PPO
-alone; ours starts from the coach trained on the expert data, benchmark/models/baselines/roach.py).
+alone; ours starts from the coach trained on the expert data, roach.py): the reinforcement phase
+that Roach declares between its coach's and its agent's (`Roach.phases`), run by the training loop.
 
 The coach drives train-town episodes on its privileged input (BEV labels, route map, speed, its
 previous action: no camera is rendered), sampling its Beta actions; Roach's reward comes from
@@ -23,10 +24,10 @@ import numpy as np
 import torch
 from torch.distributions import Beta
 
+from benchmark.checkpoint import save_atomic
 from benchmark.data.collection import DataConfig, episode_settings
 from benchmark.models.baselines.roach import EPS, Roach
 from benchmark.sensors.suite import make_urban_env
-from benchmark.train.checkpoint import save_atomic
 
 STATE = "ppo.pt"
 PPO_SEED = 104729  # the coach's episodes: data seed + this, routes the expert data has not
