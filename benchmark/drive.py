@@ -20,12 +20,11 @@ import sys
 from pathlib import Path
 
 from benchmark.cli import add_profile, add_town, add_weather
-from benchmark.evaluate.agent_import import AgentError, is_import_path, load_class
-from benchmark.evaluate.agents import MODES, CheckpointError, MileAgent, Privileged, load_checkpoint
-from benchmark.evaluate.baseline_agents import BaselineAgent
+from benchmark.evaluate.agent_import import AgentError
+from benchmark.evaluate.agents import MODES, CheckpointError
 from benchmark.evaluate.closed_loop import REPEAT_SEED_STRIDE, drive_routes
+from benchmark.evaluate.factory import agent_factory
 from benchmark.evaluate.video import ROUTES as VIDEO_ROUTES, VideoConfig
-from benchmark.evaluate.user_agents import Slots
 from benchmark.metrics import collision_sides
 from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile
@@ -89,15 +88,6 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     try:
         kwargs = agent_kwargs(args.agent_kwargs)
-        # A model of the user's own, by the name its checkpoint's config gives it: driven as the baselines are.
-        own_model = bool(args.checkpoint) and not is_import_path(args.agent) and args.agent not in agents
-        if is_import_path(args.agent):
-            load_class(args.agent)  # a user's agent: importable, with its __call__
-        elif args.agent not in agents and not args.checkpoint:
-            raise TownError(unknown("agent", args.agent, agents) + ", or module:Class, or path/to/file.py:Class, "
-                            "or a model of your own with --checkpoint")
-        if args.agent in learned and not args.checkpoint:
-            raise TownError(f"--agent {args.agent} needs --checkpoint RUN_DIR (without one: {', '.join(PRIVILEGED)})")
         if args.mode not in MODES:
             raise TownError(unknown("deployment mode", args.mode, list(MODES)))
         if args.batch is not None and args.batch < 1:
@@ -110,12 +100,12 @@ def main(argv: list[str] | None = None) -> int:
             check_output(args.json)
         video = video_config(args.video, args.video_routes, args.video_every) if args.video else None
         get_weather(args.weather)
-        profile = get_profile(args.profile)
+        get_profile(args.profile)  # checked even where a checkpoint's own profile wins
         routes = parse_routes(args.routes, len(road_map_of(args.town).town.routes))
-        if args.agent in learned or own_model:
-            model, profile, cfg = load_checkpoint(args.checkpoint)
-            if cfg.model.name != args.agent:
-                raise TownError(f"{args.checkpoint} holds a {cfg.model.name} model, not {args.agent}")
+        make_agent, profile = agent_factory(args.agent, args.checkpoint, args.profile, kwargs, mode=args.mode,
+                                            decode=video.every if video else 0, noise=args.noise,
+                                            imagination_ratio=args.imagination_ratio, seed=args.seed,
+                                            bev_iou=args.bev_iou)
     except (TownError, CheckpointError, AgentError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -134,20 +124,6 @@ def main(argv: list[str] | None = None) -> int:
         name = f"{r['route']}" + (f"/{r['repeat']}" if args.repeats > 1 else "")
         bar.write(f"{name:>6} " + " ".join(f"{r[c]:>18.3f}" for c in COLUMNS) + f"  {r['termination']}")
 
-    if args.agent in BASELINES or own_model:
-        def make_agent(slots: int):  # the baselines' protocol
-            return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
-    elif args.agent == "mile":
-        def make_agent(slots: int):
-            return MileAgent(model, profile.sensors, args.mode, int(cfg.train.sequence_length), args.noise,
-                             args.imagination_ratio, profile.world.policy_hz, args.seed, args.bev_iou, slots,
-                             decode=video.every if video else 0)
-    elif is_import_path(args.agent):
-        def make_agent(slots: int):
-            return Slots(args.agent, profile.sensors, profile.world.policy_hz, kwargs, slots)
-    else:
-        def make_agent(slots: int):
-            return Privileged(args.agent, slots)
     try:
         out = drive_routes(make_agent, args.town, args.weather, routes, args.seed, profile, show, args.batch, video,
                            args.repeats, finished)

@@ -1,6 +1,6 @@
 """A rule-based agent that reads only its sensors: it follows the route map's centreline by pure
 pursuit at a cruise speed and brakes while red lamp pixels fill a window of the camera ahead.
-An example of the agent protocol (docs/agents.md):
+An example of an `Agent` of your own (docs/agents.md):
 
     python -m benchmark.drive --agent examples/red_brake.py:RedBrake --town Town05 --routes 0,1
     python -m benchmark.drive --agent examples.red_brake:RedBrake --agent-kwargs '{"cruise": 4.0}' ...
@@ -12,13 +12,14 @@ from dataclasses import replace
 
 import numpy as np
 
+from benchmark.evaluate.agent import Agent
 from benchmark.sensors.frames import grid_centres
 
 WHEELBASE = 2.5  # m
 MAX_STEER = np.pi / 3  # front-wheel angle at steering action 1
 
 
-class RedBrake:
+class RedBrake(Agent):
     privileged = False  # gets no env: its observations only
 
     def __init__(self, sensors, policy_hz: int, cruise: float = 5.0, lookahead: float = 8.0,
@@ -28,7 +29,14 @@ class RedBrake:
         self.cells = grid_centres(route.size, route.resolution, route.behind)  # (R, R, 2) ego metres, x ahead, y left
         self.cruise, self.lookahead, self.red_share = cruise, lookahead, red_share
 
-    def __call__(self, obs: dict, env) -> np.ndarray:
+    def reset(self, slot: int = 0) -> None:
+        """Nothing to forget: each tick's action reads that tick's observation alone."""
+
+    def act(self, observations: list[dict | None], envs: list) -> list[np.ndarray | None]:
+        return [None if obs is None else self.drive(obs) for obs in observations]
+
+    def drive(self, obs: dict) -> np.ndarray:
+        """One route's tick: steer onto the route ahead, hold the cruise speed, brake for red."""
         points = self.cells[obs["route_map"] > 127]
         ahead = points[points[:, 0] > 1.0]
         steer = 0.0

@@ -10,13 +10,14 @@ import numpy as np
 import pytest
 import yaml
 
+from benchmark.evaluate.factory import agent_factory
 from benchmark.profiles import get_profile
 from benchmark.skills import __main__ as cli
 from benchmark.skills import run_skills
 from benchmark.skills.rules import wilson
 from benchmark.skills.scenario import SCENARIO_DIR, load_skill
 from benchmark.skills.stage import Stage
-from benchmark.skills.suite import agent_factory, drive_instances
+from benchmark.skills.suite import drive_instances
 from benchmark.sim.expert import Expert
 
 RED_BRAKE = "examples/red_brake.py:RedBrake"

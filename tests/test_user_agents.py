@@ -31,21 +31,30 @@ def _write(tmp_path: Path, body: str) -> str:
     return str(path)
 
 
+AGENT = "from benchmark.evaluate.agent import Agent\n\nclass A(Agent):\n"
+INIT = "    def __init__(self, sensors, hz):\n        pass\n"
+RESET = "    def reset(self, slot=0):\n        pass\n"
+
+
+def _acting(action: str) -> str:
+    """An Agent's act that returns `action` for every route it drives."""
+    return f"    def act(self, observations, envs):\n        return [None if o is None else {action} for o in observations]\n"
+
+
 @pytest.mark.parametrize("make, message", [
     (lambda t: "examples/nothing_here.py:X", "no file examples/nothing_here.py"),
     (lambda t: "examples.red_brake:Nope", "has no class Nope; its classes: RedBrake"),
     (lambda t: _write(t, "raise RuntimeError('broken on import')\n") + ":A", "RuntimeError: broken on import"),
-    (lambda t: _write(t, "class A:\n    def __init__(self, sensors, hz):\n        pass\n") + ":A",
-     "A has no __call__(obs, env) -> action"),
-    (lambda t: _write(t, "class A:\n    def __init__(self, sensors):\n        pass\n"
-                         "    def __call__(self, obs, env):\n        return [0.0, 0.0]\n") + ":A",
+    (lambda t: _write(t, "class A:\n" + INIT + "    def __call__(self, obs, env):\n        return [0.0, 0.0]\n") + ":A",
+     "A must subclass benchmark.evaluate.agent.Agent (docs/agents.md)"),
+    (lambda t: _write(t, AGENT + INIT + RESET) + ":A", "A does not define act, which an Agent must"),
+    (lambda t: _write(t, AGENT + "    def __init__(self, sensors):\n        pass\n" + RESET + _acting("[0.0, 0.0]")) + ":A",
      "A(sensors, policy_hz, **kwargs) failed"),
-    (lambda t: _write(t, "class A:\n    def __init__(self, sensors, hz):\n        pass\n"
-                         "    def __call__(self, obs, env):\n        return [0.5]\n") + ":A",
+    (lambda t: _write(t, AGENT + INIT + RESET + _acting("[0.5]")) + ":A",
      "returned an action of shape (1,), expected (2,)"),
-    (lambda t: _write(t, "class A:\n    def __init__(self, sensors, hz):\n        pass\n"
-                         "    def __call__(self, obs, env):\n        return [3.0, 0.0]\n") + ":A",
-     "expected finite values in [-1, 1]"),
+    (lambda t: _write(t, AGENT + INIT + RESET + _acting("[3.0, 0.0]")) + ":A", "expected finite values in [-1, 1]"),
+    (lambda t: _write(t, AGENT + INIT + RESET + "    def act(self, observations, envs):\n        return None\n") + ":A",
+     "act returned None, expected a list of one action per slot"),
 ])
 def test_an_agent_that_breaks_the_protocol_exits_2_naming_what(tmp_path, capsys, make, message):
     code = drive.main(["--agent", make(tmp_path), "--town", "Town05", "--routes", "0", "--profile", "ci"])
@@ -88,14 +97,13 @@ def test_a_users_agent_and_model_are_rows_of_a_table_beside_mile(tmp_path, monke
 
 def test_an_agent_that_is_not_privileged_sees_its_sensors_only(tmp_path):
     seen = tmp_path / "seen.txt"
-    path = _write(tmp_path, f"""
-class A:
-    def __init__(self, sensors, hz):
-        pass
-    def __call__(self, obs, env):
+    path = _write(tmp_path, AGENT + INIT + RESET + f"""
+    def act(self, observations, envs):
         with open({str(seen)!r}, "a") as f:
-            f.write(",".join(sorted(obs)) + ";" + str(env is None) + "\\n")
-        return [0.0, 0.0]
+            for obs, env in zip(observations, envs):
+                if obs is not None:
+                    f.write(",".join(sorted(obs)) + ";" + str(env is None) + "\\n")
+        return [None if obs is None else [0.0, 0.0] for obs in observations]
 """)
     assert drive.main(["--agent", path + ":A", "--town", "Town05", "--routes", "0", "--profile", "ci"]) == 0
     keys, no_env = seen.read_text().splitlines()[0].split(";")

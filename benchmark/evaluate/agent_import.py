@@ -1,6 +1,7 @@
 """A user's agent class by its import path, `module:Class` or `path/to/file.py:Class` (docs/agents.md):
-found and checked with nothing but the standard library, so that a spec naming one is checked
-without NumPy or the sensors (benchmark.specs.schema). benchmark/evaluate/user_agents.py drives it."""
+found and checked with nothing but the standard library and `Agent` (which needs no more), so that a
+spec naming one is checked without NumPy or the sensors (benchmark.specs.schema).
+benchmark/evaluate/user_agents.py drives it."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import importlib.util
 import inspect
 import sys
 from pathlib import Path
+
+from benchmark.evaluate.agent import Agent
 
 
 class AgentError(ValueError):
@@ -44,6 +47,9 @@ def load_class(spec: str) -> type:
     if not inspect.isclass(cls):
         found = [n for n, v in vars(module).items() if inspect.isclass(v) and v.__module__ == module.__name__]
         raise AgentError(f"agent {spec!r}: {target} has no class {name}; its classes: {', '.join(found) or 'none'}")
-    if not any("__call__" in vars(c) for c in cls.__mro__):
-        raise AgentError(f"agent {spec!r}: {name} has no __call__(obs, env) -> action")
+    if not issubclass(cls, Agent):
+        raise AgentError(f"agent {spec!r}: {name} must subclass benchmark.evaluate.agent.Agent (docs/agents.md)")
+    if inspect.isabstract(cls):
+        missing = " and ".join(sorted(cls.__abstractmethods__))
+        raise AgentError(f"agent {spec!r}: {name} does not define {missing}, which an Agent must (docs/agents.md)")
     return cls

@@ -1,6 +1,5 @@
-"""Agents for closed-loop driving, once per 5 Hz tick. Each drives `slots` routes at once:
-`act(observations, envs)` takes one observation per slot (None: idle) and returns one action per
-slot, `reset(slot)` starts a new route there; `agent(obs, env) -> action` drives slot 0.
+"""The privileged agents and MILE's for closed-loop driving, once per 5 Hz tick: each an `Agent`
+(benchmark/evaluate/agent.py) driving `slots` routes at once.
 
 `MileAgent` deploys a trained world model in one of the paper's modes:
   reset            re-run the last T frames from a zero state every tick (the paper's 6.2 Hz)
@@ -22,6 +21,7 @@ import torch
 from omegaconf import OmegaConf
 
 from benchmark import kernels
+from benchmark.evaluate.agent import Agent
 from benchmark.evaluate.modes import MODES
 from benchmark.models.registry import build_model
 from benchmark.profiles import profile_from
@@ -31,10 +31,11 @@ from benchmark.sim.expert import AGENTS as PRIVILEGED
 IMAGINATION_WINDOW = 2.0  # seconds
 
 
-class Privileged:
+class Privileged(Agent):
     """The expert or the lane keeper: they read the world, not the sensors; one per slot."""
 
-    sensors: SensorConfig | None = None
+    sensors = None  # no sensor rendered: the world is what they read
+    privileged = True
 
     def __init__(self, name: str, slots: int = 1) -> None:
         self.name = name
@@ -42,9 +43,6 @@ class Privileged:
 
     def reset(self, slot: int = 0) -> None:
         self.policies[slot] = PRIVILEGED[self.name]()
-
-    def __call__(self, obs: dict, env) -> np.ndarray:
-        return self.act([obs], [env])[0]
 
     def act(self, observations: list[dict | None], envs: list) -> list[np.ndarray | None]:
         return [None if obs is None else self.policies[k](env.world)
@@ -85,7 +83,7 @@ def stack_frames(frames: list[dict[str, torch.Tensor]]) -> dict[str, torch.Tenso
     return out
 
 
-class MileAgent:
+class MileAgent(Agent):
     """MILE driving `slots` routes at once: one forward pass per tick for all of them, each slot
     with its own state. The model always runs at batch `slots` (idle slots get zero inputs), so a
     route's actions do not depend on the routes beside it (benchmark/evaluate/closed_loop.py)."""
@@ -138,10 +136,6 @@ class MileAgent:
         if self.h is not None:
             self.h[slot] = 0
             self.s[slot] = 0
-
-    def __call__(self, obs: dict, env) -> np.ndarray:
-        """One route, in slot 0: the agent(obs, env) -> action form."""
-        return self.act([obs], [env])[0]
 
     @torch.no_grad()
     def act(self, observations: list[dict | None], envs: list) -> list[np.ndarray | None]:
@@ -253,6 +247,9 @@ class MileAgent:
         for c in range(8):
             self.iou[slot, 0, c] += np.count_nonzero((pred == c) & (labels == c))
             self.iou[slot, 1, c] += np.count_nonzero((pred == c) | (labels == c))
+
+    def video_overlay(self, slot: int = 0) -> tuple[np.ndarray | None, bool]:
+        return self.decoded[slot], self.imagining[slot]
 
     def summary(self, slot: int = 0) -> dict:
         """Inference frequency (Hz, model time only, a batched tick's shared among its routes) and

@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import torch
 
+from benchmark.evaluate.agent import Agent
 from benchmark.evaluate.agents import stack_frames
 from benchmark.evaluate.pid import PidConfig, WaypointController
 from benchmark.sensors.frames import grid_centres
@@ -60,7 +61,7 @@ class Creep:
         return acceleration
 
 
-class BaselineAgent:
+class BaselineAgent(Agent):
     """A baseline driving `slots` routes at once: one forward pass per tick at batch `slots` (idle
     slots get zero inputs), a controller and a stuck detector per slot."""
 
@@ -87,10 +88,6 @@ class BaselineAgent:
         if getattr(self.model, "creeps", False):
             self.creeps[slot] = Creep(CreepConfig(), self.lidar, self.policy_hz)
         self.seconds[slot] = []
-
-    def __call__(self, obs: dict, env) -> np.ndarray:
-        """One route, in slot 0: the agent(obs, env) -> action form."""
-        return self.act([obs], [env])[0]
 
     @torch.no_grad()
     def act(self, observations: list[dict | None], envs: list) -> list[np.ndarray | None]:

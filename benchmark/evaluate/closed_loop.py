@@ -1,7 +1,7 @@
 """Closed-loop driving of one agent over a set of routes, with the CARLA metrics per route and
 aggregated.
 
-An agent drives `slots` routes at once (benchmark.evaluate.agents): each tick it gets every
+An `Agent` (benchmark/evaluate/agent.py) drives `slots` routes at once: each tick it gets every
 slot's observation (None for an idle slot) and returns one action per slot, so that a learned
 agent runs one forward pass for all its routes. Each route keeps its own world, seeded as when
 driven alone; a slot that finishes its route takes the next one. A learned agent's network
@@ -23,6 +23,7 @@ from typing import Any, Callable
 import gymnasium as gym
 
 from benchmark import ENV_ID, metrics
+from benchmark.evaluate.agent import Agent
 from benchmark.evaluate.video import RouteVideo, VideoConfig
 from benchmark.profiles import Profile
 
@@ -45,7 +46,7 @@ class _Drive:
     video: RouteVideo | None = None
 
 
-def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, routes: list[int], seed: int,
+def drive_routes(make_agent: Callable[[int], Agent], town: str, weather: str, routes: list[int], seed: int,
                  profile: Profile, progress: Callable[[dict], None] | None = None, batch: int | None = None,
                  video: VideoConfig | None = None, repeats: int = 1,
                  finished: Callable[[dict], None] | None = None) -> dict:
@@ -81,15 +82,12 @@ def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, rout
             d.obs, _, terminated, truncated, info = d.env.step(actions[k])
             d.steps += 1
             if d.video is not None:
-                decoded = getattr(agent, "decoded", None)
-                d.video.add(d.env.unwrapped, d.obs, actions[k], info, decoded[k] if decoded else None,
-                            bool(getattr(agent, "imagining", [False] * slots)[k]))
+                d.video.add(d.env.unwrapped, d.obs, actions[k], info, *agent.video_overlay(k))
             if terminated or truncated:
                 result = info["route"]
                 result.update(town=town, weather=weather, seed=seed, repeat=d.repeat, steps=d.steps,
                               wall_seconds=round(time.perf_counter() - d.start, 3))
-                if hasattr(agent, "summary"):
-                    result.update(agent.summary(k))
+                result.update(agent.summary(k))
                 if d.video is not None:
                     kept = d.video.close(result)
                     result["video"] = str(kept) if kept else None
@@ -110,7 +108,7 @@ def drive_routes(make_agent: Callable[[int], Any], town: str, weather: str, rout
     return {"aggregate": summary, "routes": results}
 
 
-def drive_route(make_agent: Callable[[int], Any], town: str, weather: str, route: int, seed: int,
+def drive_route(make_agent: Callable[[int], Agent], town: str, weather: str, route: int, seed: int,
                 profile: Profile, batch: int | None = None) -> dict:
     """Drive one route to its end and return its metrics (paper units) and infraction log."""
     return drive_routes(make_agent, town, weather, [route], seed, profile, batch=batch)["routes"][0]

@@ -10,19 +10,16 @@ from pathlib import Path
 
 import torch
 
-from benchmark.evaluate.agents import MileAgent, load_checkpoint
-from benchmark.evaluate.baseline_agents import BaselineAgent
+from benchmark.evaluate.agent import Agent
+from benchmark.evaluate.factory import agent_factory
 
 
-def student_agent(run: str, slots: int) -> BaselineAgent | MileAgent:
+def student_agent(run: str, slots: int) -> Agent:
     """The run's current checkpoint as a closed-loop agent driving `slots` episodes at once, on one
     thread (collection runs one worker per core); MILE in its evaluation's default mode, recurrent."""
     torch.set_num_threads(1)
-    model, profile, cfg = load_checkpoint(run)
-    if cfg.model.name == "mile":
-        return MileAgent(model, profile.sensors, "recurrent", int(cfg.train.sequence_length),
-                         policy_hz=profile.world.policy_hz, slots=slots)
-    return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
+    make_agent, _ = agent_factory(None, run, mode="recurrent")
+    return make_agent(slots)
 
 
 def student_driver(run: Path) -> partial:

@@ -1,11 +1,11 @@
 """Agents that are not in the package, by import path: `module:Class` (importable, e.g.
-`examples.red_brake:RedBrake`) or `path/to/file.py:Class` (docs/agents.md has the protocol;
-benchmark/evaluate/agent_import.py finds the class).
+`examples.red_brake:RedBrake`) or `path/to/file.py:Class`, a subclass of `Agent`
+(benchmark/evaluate/agent.py; docs/agents.md); benchmark/evaluate/agent_import.py finds the class.
 
-A user's class is built per route as `Class(sensors, policy_hz, **kwargs)` and driven as
-`agent(obs, env) -> action` once per tick; `Slots` keeps one per slot so that the closed loop
-drives it as it drives the package's own agents, several routes at once. Each action is checked:
-an array of two finite numbers, `[acceleration, steering]`, each in [-1, 1]."""
+A user's class is built once per drive as `Class(sensors, policy_hz, **kwargs)` and driven as the
+package's agents are, several routes at once; `UserAgent` hands it its sensors only, unless it is
+privileged, and checks each action: an array of two finite numbers, `[acceleration, steering]`,
+each in [-1, 1]."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from typing import Any
 
 import numpy as np
 
+from benchmark.evaluate.agent import Agent
 from benchmark.evaluate.agent_import import AgentError, load_class
 from benchmark.sensors.suite import SensorConfig
-
 
 SENSED = ("image", "route_map", "speed", "bev", "lidar", "route")  # what a car's own sensors and its
 # navigation give; the env's "vehicles" and "light" are privileged state, for privileged agents only
@@ -34,42 +34,38 @@ def check_action(action: Any, spec: str) -> np.ndarray:
     return a
 
 
-class Slots:
-    """A user's single-route agent, one per slot, in the closed loop's batched protocol."""
+class UserAgent(Agent):
+    """A user's agent in the closed loop: one instance for all slots, given its sensors only (no env,
+    none of the observation's privileged state) unless it is privileged, its actions checked."""
 
-    def __init__(self, spec: str, sensors: SensorConfig, policy_hz: int, kwargs: dict | None = None,
-                 slots: int = 1) -> None:
-        self.spec, self.cls = spec, load_class(spec)
-        self.args = (sensors, policy_hz)
-        self.kwargs = dict(kwargs or {})
+    def __init__(self, spec: str, sensors: SensorConfig, policy_hz: int, kwargs: dict | None = None) -> None:
+        self.spec, cls = spec, load_class(spec)
         try:
-            probe = self.cls(*self.args, **self.kwargs)
+            self.agent = cls(sensors, policy_hz, **dict(kwargs or {}))
         except TypeError as err:
-            raise AgentError(f"agent {spec}: {self.cls.__name__}(sensors, policy_hz, **kwargs) failed: {err}") from None
-        self.sensors = getattr(probe, "sensors", sensors)
+            raise AgentError(f"agent {spec}: {cls.__name__}(sensors, policy_hz, **kwargs) failed: {err}") from None
+        self.sensors = getattr(self.agent, "sensors", sensors)  # one that sets none gets all of the profile's
         if self.sensors is not None and not isinstance(self.sensors, SensorConfig):
             raise AgentError(f"agent {spec}: its sensors is a {type(self.sensors).__name__}, expected a SensorConfig "
                              "(benchmark.sensors.suite) or None")
-        self.privileged = bool(getattr(probe, "privileged", False))
-        self.agents = [probe] + [None] * (slots - 1)
+        self.privileged = bool(self.agent.privileged)
 
     def reset(self, slot: int = 0) -> None:
-        self.agents[slot] = self.cls(*self.args, **self.kwargs)
-
-    def __call__(self, obs: dict, env) -> np.ndarray:
-        return self.act([obs], [env])[0]
+        self.agent.reset(slot)
 
     def act(self, observations: list[dict | None], envs: list) -> list[np.ndarray | None]:
-        """One tick of every slot; a non-privileged agent gets its sensors only: no env, and none
-        of the observation's privileged state."""
-        return [None if obs is None else check_action(agent(*self._inputs(obs, env)), self.spec)
-                for obs, env, agent in zip(observations, envs, self.agents)]
-
-    def _inputs(self, obs: dict, env) -> tuple[dict, Any]:
-        if self.privileged:
-            return obs, env
-        return {k: v for k, v in obs.items() if k in SENSED}, None
+        if not self.privileged:
+            observations = [None if obs is None else {k: v for k, v in obs.items() if k in SENSED}
+                            for obs in observations]
+            envs = [None] * len(envs)
+        actions = self.agent.act(observations, envs)
+        if not isinstance(actions, (list, tuple)) or len(actions) != len(observations):
+            raise AgentError(f"agent {self.spec}: act returned {actions!r:.60}, expected a list of one action "
+                             f"per slot ({len(observations)} slots, None for an idle one)")
+        return [None if obs is None else check_action(action, self.spec) for obs, action in zip(observations, actions)]
 
     def summary(self, slot: int = 0) -> dict:
-        own = getattr(self.agents[slot], "summary", None)
-        return dict(own()) if callable(own) else {}
+        return dict(self.agent.summary(slot))
+
+    def video_overlay(self, slot: int = 0) -> tuple[np.ndarray | None, bool]:
+        return self.agent.video_overlay(slot)

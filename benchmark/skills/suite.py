@@ -15,49 +15,17 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 from statistics import median
-from typing import Any, Callable
+from typing import Callable
 
-from benchmark.evaluate.agent_import import is_import_path, load_class
-from benchmark.evaluate.agents import MileAgent, Privileged, load_checkpoint
-from benchmark.evaluate.baseline_agents import BaselineAgent
-from benchmark.evaluate.user_agents import Slots
+from benchmark.evaluate.agent import Agent
+from benchmark.evaluate.factory import agent_factory
 from benchmark.evaluate.video import RouteVideo, VideoConfig
-from benchmark.models.registry import BASELINES
-from benchmark.profiles import Profile, get_profile
-from benchmark.sim.expert import AGENTS as PRIVILEGED
-from benchmark.sim.town import TownError, unknown
+from benchmark.profiles import Profile
 from benchmark.skills.rules import judge, wilson
 from benchmark.skills.scenario import Scenario, ScenarioError, available_skills, load_skill
 from benchmark.skills.stage import Stage
 
 ENDINGS = ("agent_blocked", "route_deviation", "timeout")  # terminations that are infractions of their own
-
-
-def agent_factory(agent: str, checkpoint: str | None, profile_name: str, kwargs: dict | None = None,
-                  mode: str = "recurrent", decode: int = 0) -> tuple[Callable[[int], Any], Profile]:
-    """(make_agent(slots), the profile it drives in) for an agent named as `benchmark.drive --agent`
-    names it; a learned agent drives in its checkpoint's profile. `decode`: MILE decodes its BEV
-    every n-th tick, for a video."""
-    learned = ["mile", *BASELINES]
-    if is_import_path(agent):
-        load_class(agent)  # importable, with its __call__: checked before anything drives
-        profile = get_profile(profile_name)
-        return lambda slots: Slots(agent, profile.sensors, profile.world.policy_hz, kwargs, slots), profile
-    if agent in PRIVILEGED:
-        return lambda slots: Privileged(agent, slots), get_profile(profile_name)
-    if not checkpoint:
-        if agent in learned:
-            raise TownError(f"--agent {agent} needs --checkpoint RUN_DIR (without one: {', '.join(PRIVILEGED)})")
-        raise TownError(unknown("agent", agent, list(PRIVILEGED) + learned) + ", or module:Class, or "
-                        "path/to/file.py:Class, or a model of your own with --checkpoint")
-    model, profile, cfg = load_checkpoint(checkpoint)
-    if cfg.model.name != agent:
-        raise TownError(f"{checkpoint} holds a {cfg.model.name} model, not {agent}")
-    if agent == "mile":
-        steps = int(cfg.train.sequence_length)
-        return lambda slots: MileAgent(model, profile.sensors, mode, steps, policy_hz=profile.world.policy_hz,
-                                       slots=slots, decode=decode), profile
-    return lambda slots: BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots), profile
 
 
 @dataclass
@@ -68,7 +36,7 @@ class _Slot:
     clip: RouteVideo | None = None
 
 
-def drive_instances(make_agent: Callable[[int], Any], instances: list[Scenario], profile: Profile,
+def drive_instances(make_agent: Callable[[int], Agent], instances: list[Scenario], profile: Profile,
                     batch: int | None = None, video: VideoConfig | None = None,
                     progress: Callable[[dict], None] | None = None) -> list[dict]:
     """Every instance to its end, `batch` at once (default: the profile's eval.batch); one result
@@ -95,9 +63,7 @@ def drive_instances(make_agent: Callable[[int], Any], instances: list[Scenario],
                 continue
             d.stage.step(actions[k])
             if d.clip is not None:
-                decoded = getattr(agent, "decoded", None)
-                d.clip.add(d.stage.base, d.stage.obs, actions[k], d.stage.info, decoded[k] if decoded else None,
-                           bool(getattr(agent, "imagining", [False] * slots)[k]))
+                d.clip.add(d.stage.base, d.stage.obs, actions[k], d.stage.info, *agent.video_overlay(k))
             if d.stage.done:
                 done[d.index] = _result(d)
                 driving[k] = None

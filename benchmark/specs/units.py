@@ -188,35 +188,11 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
 
-    from benchmark.evaluate.agent_import import is_import_path
-    from benchmark.evaluate.agents import MileAgent, Privileged, load_checkpoint
-    from benchmark.evaluate.baseline_agents import BaselineAgent
     from benchmark.evaluate.closed_loop import drive_routes
-    from benchmark.evaluate.user_agents import Slots
-    from benchmark.profiles import get_profile
+    from benchmark.evaluate.factory import agent_factory
 
     torch.set_num_threads(EVALUATION_THREADS)
     p = unit.payload
-    extra = {}
-    if "agent" in p:
-        profile = get_profile(p["profile"])
-        kernels.use(profile.kernels)  # a privileged agent computes no tensors; its record says the plan's kernels
-
-        def make_agent(slots: int):
-            if is_import_path(p["agent"]):  # a user's agent (benchmark/evaluate/user_agents.py)
-                return Slots(p["agent"], profile.sensors, profile.world.policy_hz, p.get("kwargs"), slots)
-            return Privileged(p["agent"], slots)
-    else:
-        cache = Path(ctx.cache)
-        extra["weights_sha256"] = weights_sha256(cache, p["train"])
-        model, profile, cfg = load_checkpoint(run_dir(cache, p["train"]))
-        T = int(cfg.train.sequence_length)
-
-        def make_agent(slots: int):
-            if cfg.model.name != "mile":  # the baselines and a user's models: no deployment modes
-                return BaselineAgent(model, profile.sensors, profile.world.policy_hz, slots=slots)
-            return MileAgent(model, profile.sensors, p["mode"], T, p["noise"], p["imagination_ratio"],
-                             profile.world.policy_hz, p["seed"], p["bev_iou"], slots, decode=video.every if video else 0)
     video = None
     if ctx.video is not None:  # off by default; the clips change no metric
         from benchmark.evaluate.video import VideoConfig
@@ -224,6 +200,17 @@ def _evaluate(unit: Unit, ctx: Context) -> dict:
         folder = Path(ctx.video) / unit.name.replace(" ", "_").replace("=", "")
         folder.mkdir(parents=True, exist_ok=True)
         video = VideoConfig(folder, routes="failed")
+    extra = {}
+    if "agent" in p:  # a privileged or a user's agent
+        make_agent, profile = agent_factory(p["agent"], None, p["profile"], p.get("kwargs"))
+        kernels.use(profile.kernels)  # a privileged agent computes no tensors; its record says the plan's kernels
+    else:  # the model of a training, as its checkpoint holds it
+        cache = Path(ctx.cache)
+        extra["weights_sha256"] = weights_sha256(cache, p["train"])
+        make_agent, profile = agent_factory(None, run_dir(cache, p["train"]), mode=p["mode"],
+                                            decode=video.every if video else 0, noise=p["noise"],
+                                            imagination_ratio=p["imagination_ratio"], seed=p["seed"],
+                                            bev_iou=p["bev_iou"])
     routes = []
     for setting in p["settings"]:
         routes += drive_routes(make_agent, setting["town"], p["weather"], setting["routes"], p["seed"], profile,
