@@ -1,7 +1,12 @@
 """Configs: the hydra tree in benchmark/conf (groups model, train, world, sensors, data, eval,
 launcher, profile) composed with `hydra.compose`, and typed dataclasses built from it
 (benchmark/typed.py, which needs no omegaconf). A key the dataclass does not have is an error
-that names the key and the allowed ones, so a typo never passes silently."""
+that names the key and the allowed ones, so a typo never passes silently.
+
+The dataclasses hold every default: each is registered in hydra's ConfigStore as `schema/<group>`
+(`schema/model/<name>` for the package's models), and each YAML file of a group starts from it
+(`- /schema/world@_here_` in its defaults list), so that the YAML holds only what a group or
+profile changes (tests/test_config_defaults.py checks both)."""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from benchmark.typed import CONF_DIR, ConfigError
+from benchmark.typed import CONF_DIR, ConfigError, defaults, unkeyed
 
 
 def mile_crop(height: int, width: int) -> tuple[int, int, int, int]:
@@ -37,6 +42,46 @@ def compose(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
         raise ConfigError(f"{str(err).splitlines()[0]}{_allowed(str(err), overrides)}") from err
 
 
+def group_classes() -> dict[str, type]:
+    """The dataclass of each config group but model (whose class its name picks) and launcher."""
+    from benchmark.data.collection import DataConfig
+    from benchmark.profiles import EvalConfig
+    from benchmark.sensors.suite import SensorConfig
+    from benchmark.sim.world import WorldConfig
+    from benchmark.train.loop import TrainConfig
+
+    return {"train": TrainConfig, "world": WorldConfig, "sensors": SensorConfig, "data": DataConfig, "eval": EvalConfig}
+
+
+def _store_defaults() -> None:
+    """Every group's defaults, from its dataclass, as the ConfigStore node its YAML starts from."""
+    from hydra.core.config_store import ConfigStore
+
+    from benchmark.models.registry import MODELS
+
+    store = ConfigStore.instance()
+    for group, cls in group_classes().items():
+        store.store(group="schema", name=group, node=defaults(cls))
+    for name, entry in MODELS.items():
+        store.store(group="schema/model", name=name, node=defaults(entry.config()))
+
+
+def keyed(config: dict) -> dict:
+    """A composed config (plain data) without the fields added after records were made where they
+    are at their defaults (`benchmark.typed.late`): what a unit's key is computed from, so that a
+    field's arrival in every composed config changed no key."""
+    from benchmark.models.registry import entry_of
+
+    out = dict(config)
+    for group, cls in group_classes().items():
+        if isinstance(out.get(group), dict):
+            out[group] = unkeyed(cls, out[group])
+    model = out.get("model")
+    if isinstance(model, dict) and "name" in model:
+        out["model"] = unkeyed(entry_of(model["name"], model).config(), model)
+    return out
+
+
 def _hydra_compose(overrides: list[str] | tuple[str, ...]) -> DictConfig:
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
@@ -44,8 +89,18 @@ def _hydra_compose(overrides: list[str] | tuple[str, ...]) -> DictConfig:
 
     if GlobalHydra.instance().is_initialized():
         GlobalHydra.instance().clear()
+    _store_defaults()
     with initialize_config_dir(str(CONF_DIR), version_base="1.3"):
-        return hydra_compose("config", overrides=[*search_path(overrides), *overrides])
+        return hydra_compose("config", overrides=[*search_path(overrides), *map(_adding, overrides)])
+
+
+def _adding(override: str) -> str:
+    """`+key=value` for a key that now has a default sets it, as it did while the key lived in code
+    only (hydra refuses to add a key that exists); a group's `+group=option` is left as it is."""
+    key = override.split("=", 1)[0]
+    if override.startswith("+") and not override.startswith("++") and "." in key and "@" not in key:
+        return "+" + override
+    return override
 
 
 CONFIG_PATH = "MILE_BENCH_CONFIG_PATH"  # folders of a user's own config groups (model/<name>.yaml, ...)

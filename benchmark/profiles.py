@@ -20,6 +20,25 @@ from benchmark.typed import PROFILE_NAMES, build, typed
 
 
 @dataclass(frozen=True)
+class EvalConfig:
+    """How a profile evaluates: its routes cut to `max_route_length` (m; None: whole), the first
+    `routes` of each spec's route list and `weathers` of its weathers (None: all), `batch` routes
+    driven at once, each `repeats` times with other traffic seeds (the paper drives three)."""
+
+    max_route_length: float | None = None
+    routes: int | None = None
+    weathers: int | None = None
+    batch: int = 1
+    repeats: int = 1
+
+    def __post_init__(self) -> None:
+        if self.batch < 1:
+            raise ConfigError(f"eval.batch: routes driven at once, at least 1, got {self.batch}")
+        if self.repeats < 1:
+            raise ConfigError(f"eval.repeats: traffic seeds per route, at least 1, got {self.repeats}")
+
+
+@dataclass(frozen=True)
 class Profile:
     name: str
     world: WorldConfig
@@ -39,13 +58,8 @@ def profile_from(cfg: DictConfig) -> Profile:
     kernels = typed(str, cfg.get("kernels", "native"), "kernels")
     if kernels not in KERNELS:
         raise ConfigError(f"kernels: must be one of {', '.join(KERNELS)}, got {kernels!r}")
-    batch = typed(int, cfg.eval.get("batch", 1), "eval.batch")
-    if batch < 1:
-        raise ConfigError(f"eval.batch: routes driven at once, at least 1, got {batch}")
-    repeats = typed(int, cfg.eval.get("repeats", 1), "eval.repeats")
-    if repeats < 1:
-        raise ConfigError(f"eval.repeats: traffic seeds per route, at least 1, got {repeats}")
-    return Profile(str(cfg.profile), world, sensors, data, cfg.eval.max_route_length, kernels, batch, repeats)
+    ev = build(EvalConfig, cfg.eval, "eval")
+    return Profile(str(cfg.profile), world, sensors, data, ev.max_route_length, kernels, ev.batch, ev.repeats)
 
 
 @lru_cache(maxsize=None)

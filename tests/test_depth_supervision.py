@@ -138,6 +138,26 @@ def test_the_depth_loss_trains_the_depth_head_and_falls(data_sets):
     assert float(losses["depth"].detach()) < 0.9 * first  # 3.79 -> 3.10 on this batch
 
 
+
+def test_a_stride_4_depth_head_learns_each_blocks_depth_at_its_four_pixels(data_sets):
+    cfg = compose(["profile=ci", "model.recurrent=false", "model.encoder.feature_stride=4", *DEPTH_ON])
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile_from(cfg).sensors)
+    data = SequenceDataset(data_sets[True], 1, fields=model.fields)
+    batch = collate([data[i] for i in range(0, 40, 10)], torch.device("cpu"))
+    _, _, logits = model.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1).float(),
+                               batch["speed"].flatten(0, 1), with_depth=True)
+    assert logits.shape[-2:] == (10, 26) and batch[DEPTH].shape[-2:] == (5, 13)  # the ci crop, 40 x 104
+    opt = torch.optim.AdamW(model.parameters(), 1e-3)
+    first = None
+    for _ in range(20):
+        losses = model.losses(batch)
+        opt.zero_grad()
+        losses["total"].backward()
+        opt.step()
+        first = first or float(losses["depth"].detach())
+    assert float(losses["depth"].detach()) < 0.9 * first
+
 def test_with_the_switch_off_the_model_is_the_one_it_was():
     """The depth loss builds no parameter: the same seed gives the same weights, with or without
     it, and the embedding is the same whether the depth logits come out beside it."""

@@ -208,6 +208,24 @@ def test_the_model_lifts_with_this_geometry(profile):
     assert (lift.grid * lift.resolution, lift.behind) == pytest.approx((bev.size * bev.resolution, bev.behind))
 
 
+
+def _cells_reached(profile: str, stride: int) -> int:
+    camera, lift, K, M, _ = geometry(profile)
+    h, w = camera.shape
+    index = cell_index(lift, lift_points(lift, K, M, (h // stride, w // stride), stride)[:, 0])
+    return len(np.unique(index[index >= 0]))
+
+
+def test_at_small_stride_4_reaches_most_of_the_cells_the_papers_stride_8_does():
+    """Each feature column is one ray: small's 208-pixel crop at stride 8 has 26 of them, and beyond
+    about 12 m the cells between two rays get no feature; the paper's 832 pixels have 104."""
+    paper, small8, small4 = _cells_reached("paper", 8), _cells_reached("small", 8), _cells_reached("small", 4)
+    assert (paper, small8, small4) == (1176, 644, 1022)
+    assert small8 < 0.6 * paper and small4 > 0.85 * paper
+    cfg = compose(["profile=small", "model=mile", "model.encoder.feature_stride=4"])
+    splat = build_model(cfg.model, profile_from(cfg).sensors).encoder.splat
+    assert len(np.unique(splat.index[splat.valid].numpy())) == small4  # the model lifts at that stride
+
 @pytest.mark.parametrize("profile", PROFILES)
 def test_pixels_lifted_at_their_depth_land_on_their_label(profile):
     camera, lift, *_ = geometry(profile)

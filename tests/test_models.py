@@ -1,19 +1,18 @@
 """MILE's parts: shapes, the fast splat against the brute-force definition, the balanced KL
 against torch.distributions, observation dropout, and every ablation switch training a step."""
 
-import numpy as np
 import pytest
 import torch
 from torch.distributions import Normal, kl_divergence
 
 from benchmark.config import ConfigError, compose
 from benchmark.data.dataset import synthetic_batch
-from benchmark.models.lift_splat import LiftConfig, LiftSplat, depth_values, ground_depth_logits, splat_reference
+from benchmark.models.lift_splat import LiftConfig, LiftSplat, splat_reference
 from benchmark.models.losses import LossConfig, action_loss, gaussian_kl, kl_balancing
 from benchmark.models.registry import build_model
 from benchmark.models.rssm import Gaussian, Rssm, RssmConfig
 from benchmark.profiles import profile_from
-from benchmark.sensors.camera import CameraConfig, extrinsics, intrinsics, project
+from benchmark.sensors.camera import CameraConfig, extrinsics, intrinsics
 from benchmark.train.loop import autocast
 
 
@@ -34,31 +33,6 @@ def test_fast_splat_equals_brute_force():
     assert fast.shape == (2, 5, 24, 24)
     assert torch.allclose(fast.double(), slow, atol=1e-5)
     assert fast.abs().sum() > 0
-
-
-def test_ground_prior_peaks_where_the_camera_sees_the_ground():
-    """Each feature row's prior peaks at the depth where the renderer's projection puts the
-    ground seen in that row; rows at or above the horizon stay uniform."""
-    cam = CameraConfig.at_resolution(150, 240)
-    K, M = intrinsics(cam), extrinsics(cam)
-    cfg = LiftConfig()
-    rows = cam.shape[0] // 8
-    prior = ground_depth_logits(cfg, K, M, rows, 8)
-    assert prior.shape == (cfg.depth_bins, rows)
-    ahead = np.linspace(0.0, 200.0, 20001)  # ground points straight ahead of the ego
-    uv, depth = project(np.stack([ahead, np.zeros_like(ahead), np.zeros_like(ahead)], axis=1), cam, np.zeros(2), 0.0)
-    bins = depth_values(cfg)
-    checked = 0
-    for r in range(rows):
-        v = (r + 0.5) * 8
-        if v <= K[1, 2]:
-            assert np.all(prior[:, r] == 0)
-            continue
-        seen = depth[np.argmin(np.abs(uv[:, 1] - v))]
-        expected = np.argmin(np.abs(bins - min(seen, cfg.depth_max)))
-        assert np.argmax(prior[:, r]) == expected
-        checked += 1
-    assert checked >= 4
 
 
 def test_kl_matches_torch_distributions():
@@ -131,10 +105,9 @@ def test_the_posterior_starts_at_the_sigma_asked_for(spatial):
     ["model.losses.segmentation=0.0", "model.losses.centre=0.0", "model.losses.offset=0.0"],  # no segmentation
     ["model.rssm.spatial=[16,6,6]"],  # spatial latent state
     ["model.losses.image=1.0"],  # the optional image decoder
-    ["+model.encoder.lift_norm=true"],  # the lifted features normalised
-    ["+model.lift.ground_prior=true"],  # depth logits start at the flat-ground depth
     ["+model.speed_input=false"],  # the speed zeroed
     ["+model.route_to_encoder=false"],  # the route kept out of the latent
+    ["model.encoder.feature_stride=4"],  # lift-splat lifts stride-4 features
 ])
 def test_each_ablation_builds_and_trains_one_step(overrides):
     cfg = compose(["profile=ci"] + overrides)

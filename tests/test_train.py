@@ -16,13 +16,11 @@ import pytest
 import torch
 
 from benchmark.config import ConfigError, compose
-from benchmark.data.dataset import SequenceDataset
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route, drive_routes
-from benchmark.profiles import profile_from
 from benchmark.sensors.bev import CLASSES
-from benchmark.train.loop import (CHECKPOINT, EVENT_ACCELERATION, TrainingError, batch_indices, check_config, collate,
-                                  resolve_precision, sampling_pool, train, training_device)
+from benchmark.train.loop import (CHECKPOINT, TrainingError, check_config, collate, resolve_precision, train,
+                                  training_device)
 
 STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=2", "data.episodes=4", "data.frames=30"]
 
@@ -70,23 +68,6 @@ def test_the_bev_iou_is_recorded_per_class_and_its_mean_is_the_headline(uninterr
     assert {"background", "road"} <= by_class.keys() <= set(CLASSES)
     assert all(0 <= v <= 1 for v in by_class.values())
     assert np.mean(list(by_class.values())) == pytest.approx(result["val_bev_iou"], abs=1e-6)
-
-
-def test_speed_change_windows_are_drawn_event_repeat_times(data_root, uninterrupted):
-    root = next(data_root.glob("*/manifest.json")).parent
-    data = SequenceDataset(root, 4, stride=2)
-    hz = profile_from(compose(["profile=ci"])).world.policy_hz
-    events = data.speed_events(EVENT_ACCELERATION, hz)
-    first = [i for i, (_, start) in enumerate(data.index) if start == 0]
-    assert events[first].all(), "every episode starts from rest: its first window speeds up"
-    assert not events.all(), "cruising windows are no events"
-    pool = sampling_pool(data, 3, hz)
-    counts = np.bincount(pool, minlength=len(data))
-    assert (counts == np.where(events, 3, 1)).all()
-    assert sampling_pool(data, 1, hz) == list(range(len(data)))  # the paper's uniform draw, batches as before
-    assert sorted(batch_indices(pool, len(pool), 0, 0)) == sorted(pool)  # an epoch is the pool, shuffled
-    with pytest.raises(ConfigError, match="event_repeat"):
-        check_config(compose(["profile=ci", "+train.event_repeat=0"]))  # before any data is collected
 
 
 def test_auto_precision_is_bf16_only_where_the_cpu_has_amx():

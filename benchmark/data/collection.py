@@ -35,6 +35,7 @@ from benchmark.progress import progress
 from benchmark.sensors.suite import SensorConfig, make_urban_env
 from benchmark.sim.expert import EXPERT_PARAMS, Expert
 from benchmark.sim.world import WorldConfig
+from benchmark.typed import DERIVED, late
 
 TRAIN_TOWNS = ("Town01", "Town03", "Town04", "Town06")
 MIN_NORM_REWARD = 0.6
@@ -50,26 +51,27 @@ class DataConfig:
 
     # Bumped when the simulator's dynamics, the sensors or the collection change (5: each frame's
     # executed action recorded beside the expert's label).
-    version: int = 5
-    towns: tuple[str, ...] = TRAIN_TOWNS
-    weathers: tuple[str, ...] = ("ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset")
+    version: int = late(5)
+    towns: tuple[str, ...] = late(TRAIN_TOWNS)
+    weathers: tuple[str, ...] = late(("ClearNoon", "WetNoon", "HardRainNoon", "ClearSunset"))
     episodes: int = 64
     frames: int = 200  # per episode, at the agent's 5 Hz
     route_length: float = 1500.0  # m of random route (longer than frames need)
-    seed: int = 0
-    noise: float = 0.2  # share of frames driven with a steering perturbation (labels stay the expert's)
-    noise_peak: float = 0.1  # largest perturbation, in normalised steering units (x pi/3 rad)
-    throttle_noise: float = 0.0  # share of frames driven with an acceleration perturbation
-    throttle_noise_peak: float = 0.4  # in normalised acceleration units (x 6 m/s^2)
-    expert_stop_headway: float | None = None  # the expert's IDM towards stop lines (DriverParams.stop_headway)
-    expert_stop_braking: float | None = None
+    seed: int = late(0)
+    noise: float = late(0.2)  # share of frames driven with a steering perturbation (labels stay the expert's)
+    noise_peak: float = late(0.1)  # largest perturbation, in normalised steering units (x pi/3 rad)
+    throttle_noise: float = late(0.0)  # share of frames driven with an acceleration perturbation
+    throttle_noise_peak: float = late(0.4)  # in normalised acceleration units (x 6 m/s^2)
+    expert_stop_headway: float | None = late(None)  # the expert's IDM towards stop lines (DriverParams.stop_headway)
+    expert_stop_braking: float | None = late(None)
     # Off the paper: each frame's camera depth per feature pixel, the `depth` field (float16
     # (H/8, W/8), benchmark.sensors.suite.block_depth), the target of lift-splat's optional depth
     # loss (model.losses.depth). The other fields' bytes are the same with it; a data set without
     # it keeps the digest it had before the key existed (`keyed`).
-    depth: bool = False
-    world: WorldConfig = field(default_factory=WorldConfig)
-    sensors: SensorConfig = field(default_factory=SensorConfig)
+    depth: bool = late(False)
+    # The profile's world and sensors (benchmark.profiles), never configured under data.
+    world: WorldConfig = field(default_factory=WorldConfig, metadata={DERIVED: True})
+    sensors: SensorConfig = field(default_factory=SensorConfig, metadata={DERIVED: True})
 
     def keyed(self) -> dict:
         """The fields that name the data set: every field, `depth` only where it is on."""

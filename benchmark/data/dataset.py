@@ -79,15 +79,6 @@ class SequenceDataset(Dataset):
     def __len__(self) -> int:
         return len(self.index)
 
-    def speed_events(self, threshold: float, hz: float) -> np.ndarray:
-        """(len,) bool: the windows where the ego's speed changes faster than `threshold` m/s^2
-        between two frames `1 / hz` s apart: it brakes for a light or a car, or starts again."""
-        out = np.zeros(len(self.index), bool)
-        for i, (k, start) in enumerate(self.index):
-            speed = np.asarray(self.shards[k]["speed"][start:start + self.T, 0], dtype=np.float64)
-            out[i] = bool((np.abs(np.diff(speed)) * hz > threshold).any())
-        return out
-
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         k, start = self.index[i]
         out = {}

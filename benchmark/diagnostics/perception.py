@@ -11,7 +11,7 @@ and kernels, on the profile's expert data (its labels out of the camera's view r
 where the profile's MILE has `mask_view`). It prints the held-out BEV IoU per class (the training
 log's `val_bev_iou_by_class`) and the depth head's mean entropy as a fraction of log D. IoUs near
 MILE's own say that the camera path, not the world model or the policy, loses the scene. Hydra
-overrides screen a candidate the same way (`+model.lift.ground_prior=true`); one that changes the
+overrides screen a candidate the same way (`model.losses.depth=1.0`); one that changes the
 data set collects it anew under --data. With `+data.depth=true` the data set holds the camera's
 depth per feature pixel, and the probe also scores the depth head on it (held-out cross-entropy,
 and the share of in-range feature pixels whose most likely bin is within one bin of the true one);
@@ -39,7 +39,7 @@ from benchmark.config import ConfigError, compose  # noqa: E402
 from benchmark.data.collection import collect  # noqa: E402
 from benchmark.data.dataset import DEPTH, SequenceDataset, ShardError  # noqa: E402
 from benchmark.models.lift_splat import depth_bin  # noqa: E402
-from benchmark.models.losses import bev_losses, depth_loss  # noqa: E402
+from benchmark.models.losses import at_feature_stride, bev_losses, depth_loss  # noqa: E402
 from benchmark.models.registry import build_model  # noqa: E402
 from benchmark.models.trainable import OFFLINE, Phase  # noqa: E402
 from benchmark.profiles import profile_from  # noqa: E402
@@ -126,7 +126,7 @@ def held_out(model, data: SequenceDataset, precision: str, device: torch.device)
         pixels += p.shape[0] * p.shape[2] * p.shape[3]
         bins = p.shape[1]
         if has_depth:
-            target = depth_bin(model.cfg.lift, items[DEPTH].flatten(0, 1))
+            target = at_feature_stride(depth_bin(model.cfg.lift, items[DEPTH].flatten(0, 1)), p.shape[-2:])
             ce += float(depth_loss(outputs["depth"], target)) * target.numel()
             inside = target < bins - 1
             near += int(((p.argmax(1) - target).abs() <= 1)[inside].sum())
@@ -180,7 +180,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--data", type=Path, default=Path(os.environ.get("MILE_BENCH_CACHE", ".cache")) / "data",
                     help="data folder, as benchmark.collect's --out (default $MILE_BENCH_CACHE/data, else .cache/data)")
     ap.add_argument("--json", type=Path, help="also write the result to this file")
-    ap.add_argument("overrides", nargs="*", help="hydra overrides of the model or data, e.g. +model.lift.ground_prior=true")
+    ap.add_argument("overrides", nargs="*", help="hydra overrides of the model or data, e.g. model.losses.depth=1.0")
     args = ap.parse_args(argv)
     problem = (f"--profile {args.profile}: one of {', '.join(PROFILE_NAMES)}" if args.profile not in PROFILE_NAMES else
                f"--steps {args.steps}: at least 2" if args.steps is not None and args.steps < 2 else

@@ -76,7 +76,7 @@ def lift_statistics(model, batch: dict[str, torch.Tensor]) -> dict[str, float] |
         image = batch["image"].flatten(0, 1)
         features, logits = enc.image(model.normalise(image))
         depth = logits.softmax(dim=1)  # the image head gives the depth logits (the depth loss reads them)
-        lifted = enc.lift_norm(enc.splat(features, depth))
+        lifted = enc.splat(features, depth)
         route = model.route_feature(batch["route_map"].flatten(0, 1))
         entropy = -(depth.float() * depth.float().clamp_min(1e-12).log()).sum(1).mean()
     return {"lifted": float(lifted.abs().mean()), "route": float(route.abs().mean()), "depth_entropy": float(entropy),

@@ -1,4 +1,4 @@
-"""Observation encoder: image -> stride-8 features and depth -> lift-splat -> BEV, with the route
+"""Observation encoder: image -> stride-8 (or 4) features and depth -> lift-splat -> BEV, with the route
 map and speed broadcast onto it -> a BEV ResNet that compresses to the embedding x_t.
 
 `no 3D lifting` (an ablation) encodes the image straight to the embedding instead.
@@ -6,7 +6,7 @@ map and speed broadcast onto it -> a BEV ResNet that compresses to the embedding
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
@@ -14,7 +14,8 @@ import torch.nn.functional as F
 from torch import nn
 
 from benchmark.models.blocks import ResNet
-from benchmark.models.lift_splat import LiftConfig, LiftSplat, ground_depth_logits
+from benchmark.models.lift_splat import LiftConfig, LiftSplat
+from benchmark.typed import DERIVED, late
 
 SPEED_SCALE = 5.0  # m/s: speeds are divided by this before embedding, as the released code
 
@@ -27,39 +28,40 @@ class EncoderConfig:
     route_channels: int = 16
     speed_channels: int = 16
     bev_widths: tuple[int, ...] = (64, 128, 256, 512)
+    # The stride of the image features lift-splat lifts: 8, the paper's, or 4. Each feature column is
+    # one ray, so at small's 208-pixel-wide crop stride 8 reaches 644 of the 48 x 48 grid's cells and
+    # the paper's 832 pixels reach 1,176; stride 4 reaches 1,022 at small (docs/experiments.md).
+    feature_stride: int = late(8)
     lift: bool = True  # False: the "no 3D" ablation
-    spatial: tuple[int, int, int] | None = None  # (C, H, W) latent grid instead of a vector
-    lift_norm: bool = False  # BatchNorm on the lifted features before the route and speed join them
+    # (C, H, W) latent grid instead of a vector: the RSSM's `rssm.spatial`, set by Mile, never configured
+    spatial: tuple[int, int, int] | None = field(default=None, metadata={DERIVED: True})
 
 
 class ImageEncoder(nn.Module):
-    """ResNet features at strides 8, 16, 32 fused at stride 8; heads for features and depth."""
+    """ResNet features at strides 8, 16, 32 (and 4 where `feature_stride` is 4) fused at the
+    feature stride; heads for features and depth."""
 
-    def __init__(self, cfg: EncoderConfig, depth_bins: int, depth_prior: np.ndarray | None = None) -> None:
+    def __init__(self, cfg: EncoderConfig, depth_bins: int) -> None:
         super().__init__()
         self.backbone = ResNet(3, cfg.widths)
         fuse = cfg.widths[2]
-        self.lateral = nn.ModuleList(nn.Conv2d(w, fuse, 1) for w in cfg.widths[1:])
+        self.first = {8: 1, 4: 0}[cfg.feature_stride]  # the backbone's first stage fused
+        self.lateral = nn.ModuleList(nn.Conv2d(w, fuse, 1) for w in cfg.widths[self.first:])
         self.head = nn.Sequential(nn.Conv2d(fuse, fuse, 3, padding=1, bias=False), nn.BatchNorm2d(fuse),
                                   nn.ReLU(inplace=True), nn.Conv2d(fuse, fuse, 3, padding=1, bias=False),
                                   nn.BatchNorm2d(fuse), nn.ReLU(inplace=True),
                                   nn.Conv2d(fuse, cfg.feature_channels + depth_bins, 1))
         self.feature_channels = cfg.feature_channels
-        # A learned (D, rows, 1) bias on the depth logits, from `ground_depth_logits`.
-        self.depth_prior = None if depth_prior is None else nn.Parameter(
-            torch.as_tensor(depth_prior, dtype=torch.float32)[..., None])
 
     def forward(self, image: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """image (B, 3, H, W) in [0, 1] -> features (B, C, H/8, W/8), depth logits (B, D, H/8, W/8):
-        logits, not probabilities, for the optional depth loss's cross-entropy."""
-        _, s8, s16, s32 = self.backbone(image)
-        x = self.lateral[0](s8)
-        for lat, f in zip(self.lateral[1:], (s16, s32)):
+        """image (B, 3, H, W) in [0, 1] -> features (B, C, H/s, W/s), depth logits (B, D, H/s, W/s)
+        at the feature stride s: logits, not probabilities, for the optional depth loss's cross-entropy."""
+        stages = self.backbone(image)[self.first:]
+        x = self.lateral[0](stages[0])
+        for lat, f in zip(self.lateral[1:], stages[1:]):
             x = x + F.interpolate(lat(f), size=x.shape[-2:], mode="bilinear", align_corners=False)
         out = self.head(x)
         features, depth = out.split([self.feature_channels, out.shape[1] - self.feature_channels], dim=1)
-        if self.depth_prior is not None:
-            depth = depth + self.depth_prior.to(depth.dtype)
         return features, depth
 
 
@@ -99,14 +101,9 @@ class ObservationEncoder(nn.Module):
                                    nn.Linear(cfg.speed_channels, cfg.speed_channels))
         h, w = image_shape
         if cfg.lift:
-            prior = ground_depth_logits(lift, K, M, h // 8, 8) if lift.ground_prior else None
-            self.image = ImageEncoder(cfg, lift.depth_bins, prior)
-            self.splat = LiftSplat(lift, K, M, (h // 8, w // 8))
-            # Sum-pooled through a near-uniform depth distribution, the lifted features are
-            # heavy-tailed (near cells sum many pixels) and in trained small models end up 35-150x
-            # smaller on average than the broadcast route channels: normalised, the camera enters
-            # the BEV ResNet at the route's scale.
-            self.lift_norm = nn.BatchNorm2d(cfg.feature_channels) if cfg.lift_norm else nn.Identity()
+            self.image = ImageEncoder(cfg, lift.depth_bins)
+            s = cfg.feature_stride
+            self.splat = LiftSplat(lift, K, M, (h // s, w // s), stride=s)
             c_in = cfg.feature_channels + cfg.route_channels + cfg.speed_channels
             if cfg.spatial is None:
                 # Downsample the BEV 8x only (48 -> 6 cells a side), so the flattened map keeps layout.
@@ -133,7 +130,7 @@ class ObservationEncoder(nn.Module):
             x = self.out(self.image_only(image)[-1])
             return torch.cat([x, route, m], dim=1)
         features, logits = self.image(image)
-        bev = self.lift_norm(self.splat(features, logits.softmax(dim=1)))  # (B, C, G, G)
+        bev = self.splat(features, logits.softmax(dim=1))  # (B, C, G, G)
         g = bev.shape[-1]
         extra = torch.cat([route, m], dim=1)[:, :, None, None].expand(-1, -1, g, g).to(bev.dtype)
         x = torch.cat([bev, extra], dim=1)

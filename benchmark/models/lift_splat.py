@@ -16,6 +16,7 @@ import torch
 from torch import nn
 
 
+
 @dataclass(frozen=True)
 class LiftConfig:
     depth_min: float = 1.0
@@ -25,7 +26,6 @@ class LiftConfig:
     grid: int = 48  # BEV cells per side of the lifting grid
     resolution: float = 0.8  # m per cell
     behind: float = 6.4  # m of grid behind the ego
-    ground_prior: bool = False  # depth logits start at where each feature row's ray meets the ground
 
 
 def depth_values(cfg: LiftConfig) -> np.ndarray:
@@ -52,27 +52,6 @@ def lift_points(cfg: LiftConfig, K: np.ndarray, M: np.ndarray, feature_shape: tu
     d = depth_values(cfg)[:, None, None, None]
     cam = d * rays[None]  # (D, Hf, Wf, 3)
     return cam @ M[:3, :3].T + M[:3, 3]
-
-
-def ground_depth_logits(cfg: LiftConfig, K: np.ndarray, M: np.ndarray, rows: int, stride: int) -> np.ndarray:
-    """(D, rows) initial depth logits: a Gaussian over the bins around the depth at which each
-    feature row's ray meets the flat ground (sigma 1 m + 15 % of it, the far bin for rows whose
-    ground lies beyond the range), zero (uniform) for rows at or above the horizon.
-
-    Summed over rows, the lift keeps an object's distance only through the depth head, and a
-    per-pixel head tells its row (the ground distance) only from padding effects: on 24k frames
-    it stays near uniform and the BEV smears every pixel along its ray. Off by default: it did not
-    make the small model brake (docs/experiments.md)."""
-    v = (np.arange(rows) + 0.5) * stride
-    ray = np.stack([np.full(rows, K[0, 2]), v, np.ones(rows)], axis=-1) @ np.linalg.inv(K).T  # z_cam = 1
-    down = ray @ M[2, :3]  # ego height change per metre of depth
-    d = depth_values(cfg)
-    logits = np.zeros((len(d), rows))
-    below = down < 0
-    ground = np.minimum(-M[2, 3] / np.where(below, down, -1.0), cfg.depth_max)
-    sigma = 1.0 + 0.15 * ground
-    logits[:, below] = (-0.5 * ((d[:, None] - ground[None]) / sigma[None]) ** 2)[:, below]
-    return logits
 
 
 def cell_index(cfg: LiftConfig, points: np.ndarray) -> np.ndarray:

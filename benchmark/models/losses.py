@@ -13,29 +13,32 @@ import torch.nn.functional as F
 from benchmark.config import ConfigError
 from benchmark.models.decoder import SCALES
 from benchmark.models.rssm import Gaussian
+from benchmark.typed import late
 
 
 @dataclass(frozen=True)
 class LossConfig:
+    """MILE's loss weights (the paper's appendix and wayveai/mile's mile/config.py)."""
+
     action: float = 1.0
     segmentation: float = 0.1  # per scale, times 1/f for the scale 1/f
     segmentation_top_k: float = 0.25  # fraction of hardest pixels averaged
     class_weights: tuple[float, ...] = (1.0, 1.0, 1.0, 2.0, 3.0, 1.0, 1.0, 1.0)
     centre: float = 200.0 * 0.1
-    offset: float = 0.1 * 0.1
+    offset: float = 0.01  # 0.1 x 0.1
     kl: float = 1e-3
     kl_balancing: float = 0.75
     image: float = 0.0  # the optional image decoder's L1 reconstruction
     # Off the paper (1 = off): the action loss of the frames where the ego stands and the label
     # accelerates (leaving a stop) times this; such frames are few, and a model that copies its
     # previous action fits every other frame by staying stopped (docs/deviations.md).
-    start_weight: float = 1.0
-    start_speed: float = 0.5  # m/s: below it the ego counts as standing
+    start_weight: float = late(1.0)
+    start_speed: float = late(0.5)  # m/s: below it the ego counts as standing
     # Off the paper (0 = off): BEVDepth's depth supervision of lift-splat's depth head, the
     # cross-entropy of each feature pixel's depth distribution against the bin of the camera's
     # depth there (`depth_loss`), times this weight; needs the data set's depth field (data.depth).
     # On 24k frames the head stays near uniform without it (docs/experiments.md).
-    depth: float = 0.0
+    depth: float = late(0.0)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.depth) and self.depth >= 0):
@@ -54,11 +57,21 @@ def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor,
     return (l1 * weight).sum() / weight.sum()
 
 
+def at_feature_stride(target: torch.Tensor, shape: tuple[int, int]) -> torch.Tensor:
+    """Depth bins (N, H/8, W/8), the data's per 8 x 8 pixel block, at a depth head's (h, w): a head at
+    stride 4 reads each block's bin at each of its 2 x 2 pixels."""
+    factor = shape[-1] // max(target.shape[-1], 1)
+    if factor > 1 and target.shape[-2] * factor == shape[-2]:
+        target = target.repeat_interleave(factor, -2).repeat_interleave(factor, -1)
+    return target
+
+
 def depth_loss(logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """Cross-entropy of the depth head, logits (N, D, h, w), against the target bins (N, h, w)
     (`lift_splat.depth_bin`), averaged over the feature pixels. On the full distribution, before
     the splat's top-k: a target bin outside the top k has no weight after it (an infinite loss
     without a gradient), while on all D bins the loss raises it into the top k."""
+    target = at_feature_stride(target, logits.shape[-2:])
     if target.shape != logits.shape[:1] + logits.shape[2:]:
         raise ValueError(f"depth targets {tuple(target.shape)} do not match the depth head's "
                          f"{tuple(logits.shape[:1] + logits.shape[2:])}: collected with another camera?")

@@ -39,6 +39,7 @@ from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.policy import Policy
 from benchmark.models.rssm import Rssm, RssmConfig
 from benchmark.models.trainable import Trainable
+from benchmark.typed import late
 
 IMAGE_MEAN = (0.485, 0.456, 0.406)
 IMAGE_STD = (0.229, 0.224, 0.225)
@@ -56,17 +57,19 @@ class MileConfig:
     recurrent: bool = True  # False: the single-frame ablation
     squeeze: int = 1024  # spatial latents: width of the pooled vector the policy and styles see
     route_to_policy: bool = True  # policy on [h, s, r_t]; False: on [h, s] (the released code)
-    speed_input: bool = True  # False: the speed m_t is zeroed (a probe of inertia, not in the paper)
-    route_to_encoder: bool = True  # False: the encoder's route channels zeroed (the policy still reads r_t)
-    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # none in the paper: it learns offline
+    speed_input: bool = late(True)  # False: the speed m_t is zeroed (a probe of inertia, not in the paper)
+    route_to_encoder: bool = late(True)  # False: the encoder's route channels zeroed (the policy still reads r_t)
+    on_policy: OnPolicyConfig = late(factory=OnPolicyConfig)  # none in the paper: it learns offline
     # The released code's: BEV labels the camera cannot see (outside the image's columns, behind it)
     # read as background in the losses and metrics (benchmark.sensors.bev.camera_view). On at small
     # and paper; off at ci, whose records predate it (docs/deviations.md).
-    mask_view: bool = False
+    mask_view: bool = late(False)
 
     def __post_init__(self) -> None:
         if not (self.route_to_encoder or self.route_to_policy):
             raise ConfigError("model.route_to_encoder=false needs model.route_to_policy=true: the route must reach the policy")
+        if self.encoder.feature_stride not in (4, 8):
+            raise ConfigError(f"model.encoder.feature_stride: 8 (the paper's) or 4, got {self.encoder.feature_stride}")
         if self.losses.depth > 0 and not self.encoder.lift:
             raise ConfigError("model.losses.depth needs model.encoder.lift=true: the no-3D encoder has no depth head")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from benchmark.config import ConfigError
+from benchmark.typed import late
 
 
 @dataclass(frozen=True)
@@ -22,7 +23,7 @@ class OnPolicyConfig:
     rounds: int = 0
     episodes: int = 16
     steps: int = 1000
-    standstill_hold: bool = False
+    standstill_hold: bool = late(False)
     batch: int = 1
 
     def __post_init__(self) -> None:

@@ -18,6 +18,7 @@ import torch
 from torch import nn
 
 from benchmark.config import ConfigError
+from benchmark.typed import late
 
 
 @dataclass(frozen=True)
@@ -30,7 +31,7 @@ class RssmConfig:
     # Off the paper (None: its initialisation, sigma 1.1): the posterior's sigma at initialisation, by
     # the bias of its last layer, set with +model.rssm.posterior_sigma_init=S (0.1 < S < 2.1). With
     # sigma 1.1 the sampled state starts as noise over a mean that hardly varies between frames.
-    posterior_sigma_init: float | None = None
+    posterior_sigma_init: float | None = late(None)
 
     def __post_init__(self) -> None:
         v = self.posterior_sigma_init

@@ -12,18 +12,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from benchmark.sensors.frames import to_pixels, world_to_ego
+from benchmark.typed import late
 
 
 @dataclass(frozen=True)
 class LidarConfig:
-    height: float = 2.5  # m above the ground
-    range: float = 32.0
+    height: float = late(2.5)  # m above the ground
+    range: float = late(32.0)
     azimuths: int = 360
-    elevations: tuple[float, ...] = (-20.0, -14.0, -10.0, -7.0, -5.0, -3.0, -1.5, 0.0, 2.0)  # degrees
+    elevations: tuple[float, ...] = late((-20.0, -14.0, -10.0, -7.0, -5.0, -3.0, -1.5, 0.0, 2.0))  # degrees
     size: int = 64  # histogram cells per side
     resolution: float = 0.5
     behind: float = 8.0
-    ground_split: float = 0.2  # m: points below are "ground"
+    ground_split: float = late(0.2)  # m: points below are "ground"
 
 
 def boxes(world) -> np.ndarray:

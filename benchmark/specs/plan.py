@@ -21,7 +21,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from benchmark.config import ConfigError, compose
+from benchmark.config import ConfigError, compose, keyed
 from benchmark.metrics import SCORING_VERSION
 from benchmark.profiles import profile_from
 from benchmark.sim.town import TownError
@@ -86,8 +86,9 @@ def resolved(spec: Spec, variant: Variant, profile: str, seed: int) -> DictConfi
 
 def config_hash(config: dict, data_key: str) -> str:
     """The hash of a resolved config (a plain dict) without where and how it runs, and of the
-    key of the data it trains on."""
-    kept = {k: v for k, v in config.items() if k not in NOT_HASHED}
+    key of the data it trains on; the fields added after records were made count only where set
+    (benchmark.config.keyed)."""
+    kept = {k: v for k, v in keyed(config).items() if k not in NOT_HASHED}
     if config.get("kernels") == "native":
         kept["train"] = {k: v for k, v in kept["train"].items() if k != "threads"}
         kept.pop("cost", None)

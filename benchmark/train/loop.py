@@ -48,7 +48,6 @@ from benchmark.typed import ConfigError, build, typed
 
 VALIDATION_FRACTION = 0.1
 CHECKPOINT = "checkpoint.pt"
-EVENT_ACCELERATION = 0.5  # m/s^2 between two frames: a window where the expert brakes or starts
 ROUND_SEED = 7919  # on-policy round r drives the episodes of data seed + r x this: routes the expert data has not
 LOG_EVERY_SECONDS = 30.0  # off a terminal, a progress line at most this often (a training would fill its log)
 
@@ -69,7 +68,6 @@ class TrainConfig:
     log_every: int = 50
     checkpoint_every: int = 1000
     threads: int = 2
-    event_repeat: int = 1  # windows where the speed changes (speed_events) are drawn this often per epoch
 
     def __post_init__(self) -> None:
         for name in ("steps", "batch_size", "sequence_length", "log_every", "checkpoint_every", "threads"):
@@ -81,8 +79,6 @@ class TrainConfig:
             raise ConfigError(f"train.pct_start (the warm-up share of each phase) must be in (0, 1), got {self.pct_start}")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
-        if self.event_repeat < 1:
-            raise ConfigError(f"train.event_repeat must be at least 1 (1: every window once), got {self.event_repeat}")
 
 
 def check_config(cfg: DictConfig) -> None:
@@ -118,7 +114,7 @@ def optimizer_for(model: torch.nn.Module, cfg: TrainConfig) -> torch.optim.Optim
     decay, exempt = [], []
     for name, p in model.named_parameters():
         if p.requires_grad:
-            (exempt if p.dim() <= 1 or name.endswith("depth_prior") else decay).append(p)
+            (exempt if p.dim() <= 1 else decay).append(p)
     return torch.optim.AdamW([{"params": decay, "weight_decay": cfg.weight_decay},
                               {"params": exempt, "weight_decay": 0.0}], lr=cfg.lr, fused=True)
 
@@ -139,16 +135,6 @@ def batch_indices(pool: list[int], batch: int, step: int, seed: int) -> list[int
 def sequence_length(cfg: DictConfig) -> int:
     """Frames per window the model acts on: train.sequence_length, 1 for the single-frame model."""
     return int(cfg.train.sequence_length) if cfg.model.get("recurrent", True) else 1
-
-
-def sampling_pool(data: SequenceDataset, event_repeat: int, hz: float) -> list[int]:
-    """Each window once, and those where the speed changes `event_repeat` times: braking and
-    starting are a few percent of the frames, and a small budget of iterations sees each too
-    rarely for the L1 action loss, whose optimum is the median, to leave cruising for them."""
-    if event_repeat == 1:
-        return list(range(len(data)))
-    events = data.speed_events(EVENT_ACCELERATION, hz)
-    return [i for i in range(len(data)) for _ in range(event_repeat if events[i] else 1)]
 
 
 def training_device() -> torch.device:
@@ -384,7 +370,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
         held = shards[len(train_shards):] if on_policy.standstill_hold else []
         data = SequenceDataset(root, window, stride=max(1, T // 2), fields=fields, shards=shards, held=held,
                                view=model.view)
-        return data, sampling_pool(data, tcfg.event_repeat, profile.world.policy_hz), on_policy_frames
+        return data, list(range(len(data))), on_policy_frames
 
     precision = resolve_precision(tcfg.precision, device)
     run = Run(model, tcfg, phases, out, device, precision, int(cfg.seed), quiet)

@@ -1,4 +1,5 @@
 # The expert data set: episodes x frames of random routes in the train towns. Profile paper.
+defaults:
+  - /schema/data@_here_  # the defaults: DataConfig (benchmark/data/collection.py)
+  - _self_
 episodes: 2900
-frames: 200
-route_length: 1500.0

@@ -1,4 +1,7 @@
 # Evaluation: routes cut to max_route_length; routes/weathers: the first N of a spec's lists (null: all). Profile ci.
+defaults:
+  - /schema/eval@_here_  # the defaults: EvalConfig (benchmark/profiles.py)
+  - _self_
 max_route_length: 250.0
 routes: 2
 weathers: 2

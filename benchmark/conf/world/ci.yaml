@@ -1,7 +1,6 @@
 # The world: simulation rates, the simulated radius around the ego, traffic and jaywalking. Profile ci.
-sim_hz: 10
-policy_hz: 5
+defaults:
+  - /schema/world@_here_  # the defaults: WorldConfig (benchmark/sim/world.py)
+  - _self_
 radius: 50.0
 traffic_scale: 0.6
-jaywalk_probability: 0.3
-spawn_gap: 12.0

@@ -21,6 +21,7 @@ from benchmark.models.baselines.common import (CameraEncoder, PerceptionConfig, 
 from benchmark.models.blocks import ResNet
 from benchmark.models.encoder import SPEED_SCALE
 from benchmark.models.on_policy import OnPolicyConfig
+from benchmark.typed import late
 
 
 @dataclass(frozen=True)
@@ -31,7 +32,7 @@ class LbcConfig:
     hidden: int = 256  # the student's waypoint head
     waypoints: WaypointConfig = field(default_factory=lambda: WaypointConfig(count=5))  # LBC: 5 waypoints
     teacher_share: float = 0.5  # of the training steps, before the student takes over
-    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # rounds after the offline student
+    on_policy: OnPolicyConfig = late(factory=OnPolicyConfig)  # rounds after the offline student
 
 
 def upsample_block(c_in: int, c_out: int) -> nn.Sequential:

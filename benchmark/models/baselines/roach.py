@@ -32,6 +32,7 @@ from benchmark.models.baselines.targets import roach_reward
 from benchmark.models.encoder import SPEED_SCALE
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.trainable import REINFORCEMENT, Phase
+from benchmark.typed import late
 
 if TYPE_CHECKING:
     from benchmark.data.collection import DataConfig
@@ -43,19 +44,20 @@ EPS = 1e-3  # actions are mapped into (EPS, 1 - EPS) for the Beta likelihood
 class PpoConfig:
     """PPO fine-tuning of the coach in the simulator (roach_ppo.py), after its offline
     phase: Roach's settings (its config/agent/ppo/training/ppo.yaml), `iterations` rollouts of
-    `rollout_steps` transitions each (0: none)."""
+    `rollout_steps` transitions each (0: none). The settings but `iterations` are keyed only where
+    they leave Roach's (`late`): units keyed before they were configurable keep their keys."""
 
     iterations: int = 0
-    rollout_steps: int = 12288
-    batch_size: int = 256
-    epochs: int = 20
-    lr: float = 1e-5
-    gae_lambda: float = 0.9
-    clip: float = 0.2
-    entropy: float = 0.01
-    value_coef: float = 0.5
-    max_grad_norm: float = 0.5
-    target_kl: float = 0.01  # an iteration's epochs stop once the approximate KL passes 1.5 x this
+    rollout_steps: int = late(12288)
+    batch_size: int = late(256)
+    epochs: int = late(20)
+    lr: float = late(1e-5)
+    gae_lambda: float = late(0.9)
+    clip: float = late(0.2)
+    entropy: float = late(0.01)
+    value_coef: float = late(0.5)
+    max_grad_norm: float = late(0.5)
+    target_kl: float = late(0.01)  # an iteration's epochs stop once the approximate KL passes 1.5 x this
 
 
 @dataclass(frozen=True)
@@ -67,8 +69,8 @@ class RoachConfig:
     value_steps: int = 8  # n of the coach's n-step value targets: frames after the acting ones
     max_concentration: float = 50.0  # of the Beta heads (Heads)
     teacher_share: float = 0.5  # of the training steps, for the coach
-    on_policy: OnPolicyConfig = field(default_factory=OnPolicyConfig)  # rounds after the offline student
-    ppo: PpoConfig = field(default_factory=PpoConfig)  # the coach's RL fine-tuning, before its student
+    on_policy: OnPolicyConfig = late(factory=OnPolicyConfig)  # rounds after the offline student
+    ppo: PpoConfig = late(factory=PpoConfig)  # the coach's RL fine-tuning, before its student
     feature_loss: float = 0.05
     value_loss: float = 0.001
     speed_loss: float = 0.05

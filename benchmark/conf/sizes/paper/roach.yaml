@@ -1,4 +1,4 @@
-# Roach on the paper profile: the published sizes (benchmark/conf/model/roach.yaml), with
+# Roach on the paper profile: the published sizes (RoachConfig's defaults, benchmark/models/baselines/roach.py), with
 # on-policy rounds after the offline student (DAgger: the student drives, the expert labels).
 # Three rounds of 290 episodes (a tenth of the expert data each) and 5,000 steps: our choice.
 on_policy: {rounds: 3, episodes: 290, steps: 5000, batch: 10}

@@ -4,4 +4,4 @@ teacher_widths: [16, 32, 64, 128]
 speed_channels: 32
 student: {widths: [16, 32, 64, 128], route_channels: 32, speed_channels: 32, features: 256}
 hidden: 128
-on_policy: {rounds: 1, episodes: 16, steps: 1000, batch: 8}
+on_policy: {rounds: 1, batch: 8}

@@ -1,4 +1,4 @@
-# MILE's sizes on the small profile (the paper's are benchmark/conf/model/mile.yaml), and what our
+# MILE's sizes on the small profile (the paper's are MileConfig's defaults, benchmark/models/mile.py), and what our
 # 300x smaller data set needs to drive (docs/deviations.md): four on-policy rounds after the
 # offline phase (DAgger: MILE drives 32 train-town episodes in recurrent mode, the expert labels),
 # the rounds' braking labels where the student stands held at 0, and the action loss of the frames that
@@ -8,6 +8,6 @@ encoder: {widths: [16, 32, 64, 128], feature_channels: 32, embedding: 256, bev_w
 rssm: {hidden: 256, state: 128, action_embedding: 32}
 decoder: {channels: [64, 64, 32, 16]}
 squeeze: 256
-on_policy: {rounds: 4, episodes: 32, steps: 1000, standstill_hold: true, batch: 8}
+on_policy: {rounds: 4, episodes: 32, standstill_hold: true, batch: 8}
 losses: {start_weight: 5.0}
 mask_view: true  # the released code's: labels outside the camera's view read as background

@@ -2,4 +2,4 @@
 # DAgger round after the offline phases (the student drives 16 train-town episodes, the expert labels).
 features: 128
 student: {widths: [16, 32, 64, 128], route_channels: 32, speed_channels: 32, features: 256}
-on_policy: {rounds: 1, episodes: 16, steps: 1000, batch: 8}
+on_policy: {rounds: 1, batch: 8}
