@@ -20,16 +20,14 @@ from omegaconf import DictConfig, OmegaConf
 from benchmark.typed import CONF_DIR, ConfigError, defaults, unkeyed
 
 
-def mile_crop(height: int, width: int) -> tuple[int, int, int, int]:
-    """MILE's crop (64, 138, 896, 458) of its 600 x 960 image (left, top, right, bottom), scaled
-    to another full size. The sensors configs derive their crop with it, `${mile_crop:${.height},${.width}}`,
-    so that a new height and width (Table 4's resolutions) bring their crop along."""
-    sy, sx = height / 600, width / 960
-    return int(64 * sx), int(138 * sy), int(896 * sx), int(458 * sy)
+def _mile_crop(height: str, width: str) -> list[int]:
+    """The `${mile_crop:h,w}` resolver of the sensors configs: MILE's crop at that size."""
+    from benchmark.sensors.camera.geometry import mile_crop
+
+    return list(mile_crop(int(height), int(width)))
 
 
-OmegaConf.register_new_resolver("mile_crop", lambda height, width: list(mile_crop(int(height), int(width))),
-                                replace=True)
+OmegaConf.register_new_resolver("mile_crop", _mile_crop, replace=True)
 
 
 def compose(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
@@ -45,10 +43,10 @@ def compose(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
 def group_classes() -> dict[str, type]:
     """The dataclass of each config group but model (whose class its name picks) and launcher."""
     from benchmark.data.collection import DataConfig
-    from benchmark.profiles import EvalConfig
+    from benchmark.evaluate.eval_config import EvalConfig
     from benchmark.sensors.suite import SensorConfig
     from benchmark.sim.world import WorldConfig
-    from benchmark.train.loop import TrainConfig
+    from benchmark.train.train_config import TrainConfig
 
     return {"train": TrainConfig, "world": WorldConfig, "sensors": SensorConfig, "data": DataConfig, "eval": EvalConfig}
 

@@ -10,10 +10,9 @@ from dataclasses import dataclass
 import torch
 import torch.nn.functional as F
 
-from benchmark.config import ConfigError
 from benchmark.models.decoder import SCALES
 from benchmark.models.rssm import Gaussian
-from benchmark.typed import late
+from benchmark.typed import ConfigError, late
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,6 @@ import numpy as np
 import torch
 from torch import nn
 
-from benchmark.config import ConfigError
 from benchmark.data.dataset import DEPTH, FIELDS
 from benchmark.models.decoder import DecoderConfig, StyleDecoder
 from benchmark.models.encoder import EncoderConfig, ObservationEncoder
@@ -39,7 +38,7 @@ from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.policy import Policy
 from benchmark.models.rssm import Rssm, RssmConfig
 from benchmark.models.trainable import Trainable
-from benchmark.typed import late
+from benchmark.typed import ConfigError, late
 
 IMAGE_MEAN = (0.485, 0.456, 0.406)
 IMAGE_STD = (0.229, 0.224, 0.225)

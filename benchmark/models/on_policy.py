@@ -8,8 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from benchmark.config import ConfigError
-from benchmark.typed import late
+from benchmark.typed import ConfigError, late
 
 
 @dataclass(frozen=True)

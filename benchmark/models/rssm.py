@@ -17,8 +17,7 @@ from typing import NamedTuple
 import torch
 from torch import nn
 
-from benchmark.config import ConfigError
-from benchmark.typed import late
+from benchmark.typed import ConfigError, late
 
 
 @dataclass(frozen=True)

@@ -11,13 +11,13 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import numpy as np
 
-from benchmark.config import ConfigError
 from benchmark.sensors.bev import BevConfig, BevRenderer
 from benchmark.sensors.camera import CameraConfig, CameraRenderer, intrinsics
 from benchmark.sensors.lidar import Lidar, LidarConfig
 from benchmark.sensors.route_map import RouteMapConfig, route_map
 from benchmark.sim.env import UrbanDrivingEnv
 from benchmark.sim.world import WorldConfig
+from benchmark.typed import ConfigError
 
 DEPTH_STRIDE = 8  # the image encoder's feature stride: one depth per feature pixel that lift-splat lifts
 

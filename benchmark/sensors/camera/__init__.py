@@ -4,7 +4,7 @@ the clouds, screen windows); `scene` (what is drawn and its sizes) and `shading`
 colour); `world_view` (what the camera reads of a world), `actors` (the boxes read from it);
 `atmosphere` (sky, fog, rain, noise), `surface` (the ground, its shadows and reflections),
 `objects` (the boxes' z-buffer), `buffers` (per-pixel depth and ground class); `renderer`
-(`CameraRenderer`, which runs them in order). Outside the package they import benchmark.config,
+(`CameraRenderer`, which runs them in order). Outside the package they import benchmark.typed,
 benchmark.sensors.ground and, for types, benchmark.sim.
 
 MILE's camera is 600 x 960 with a 100 degree horizontal field of view, 1.5 m behind the ego's

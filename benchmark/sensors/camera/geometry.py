@@ -10,7 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from benchmark.config import ConfigError, mile_crop
+from benchmark.typed import ConfigError
+
+
+def mile_crop(height: int, width: int) -> tuple[int, int, int, int]:
+    """MILE's crop (64, 138, 896, 458) of its 600 x 960 image (left, top, right, bottom), scaled
+    to another full size. The sensors configs derive their crop with it, `${mile_crop:${.height},${.width}}`
+    (benchmark.config registers it), so that a new height and width (Table 4's resolutions) bring their crop along."""
+    sy, sx = height / 600, width / 960
+    return int(64 * sx), int(138 * sy), int(896 * sx), int(458 * sy)
 
 
 @dataclass(frozen=True)
