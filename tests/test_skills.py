@@ -110,3 +110,9 @@ def test_a_bad_skill_file_exits_2_on_one_line(tmp_path, capsys, change, message)
     assert cli.main(["--skills", str(path), "--profile", "ci", "--instances", "1"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and err.startswith(f"error: {path}: ") and message in err, err
+
+
+def test_a_bad_deployment_mode_exits_2_on_one_line(capsys):
+    assert cli.main(["--mode", "resett", "--profile", "ci", "--instances", "1"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "unknown deployment mode 'resett'" in err and "reset, recurrent" in err, err

@@ -17,6 +17,7 @@ import pytest
 import yaml
 
 from benchmark.run import main, render
+from benchmark.skills import __main__ as skills_cli
 from benchmark.specs.budget import models
 from benchmark.specs.costs import SKILL_INSTANCE_S, CostModel
 from benchmark.specs.paths import SPECS_DIR
@@ -196,3 +197,13 @@ def test_loading_a_spec_with_skills_and_its_skills_table_import_no_torch():
             "assert 'torch' not in sys.modules and 'benchmark.skills' not in sys.modules")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=RESULTS.parent)
     assert done.returncode == 0, done.stderr
+
+
+def test_the_cli_drives_the_trained_mile_in_the_mode_it_is_given(first_run, tmp_path, capsys):
+    root, _, _ = first_run
+    run = next((root / "cache").rglob("checkpoint.pt")).parent
+    out = tmp_path / "skills.json"
+    assert skills_cli.main(["--agent", "mile", "--checkpoint", str(run), "--mode", "reset", "--skills", "go_green",
+                            "--instances", "1", "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["mode"] == "reset"
+    assert "mile, profile ci, reset: skills suite" in capsys.readouterr().out

@@ -1,7 +1,7 @@
 """Drive an agent through the skills suite and print one row per skill.
 
 python -m benchmark.skills --agent {expert,lane_keeper,module:Class,path/file.py:Class}
-    [--checkpoint RUN_DIR] [--skills stop_red,go_green|my_skill.yaml] [--instances N]
+    [--checkpoint RUN_DIR [--mode reset|recurrent|recurrent_noise]] [--skills stop_red,go_green|my_skill.yaml] [--instances N]
     [--profile ci|small|paper] [--batch N] [--json OUT.json] [--video DIR]
 
 Each row: passes / n, the pass rate with its Wilson 95 % interval, the median time to act (over the
@@ -18,7 +18,8 @@ from benchmark.cli import add_profile
 from benchmark.drive import agent_kwargs, check_output, video_config
 from benchmark.evaluate.agent_import import AgentError
 from benchmark.evaluate.agents import CheckpointError
-from benchmark.sim.town import TownError
+from benchmark.evaluate.modes import MODES
+from benchmark.sim.town import TownError, unknown
 from benchmark.skills.scenario import ScenarioError, available_skills
 from benchmark.skills.suite import run_skills
 from benchmark.specs.records import write_json
@@ -40,6 +41,8 @@ def main(argv: list[str] | None = None) -> int:
                     "baseline with --checkpoint, or a user's agent module:Class or path/to/file.py:Class")
     ap.add_argument("--agent-kwargs", default="{}", help="a user's agent's keyword arguments, as JSON")
     ap.add_argument("--checkpoint", default=None, help="run folder of a trained model (its profile wins)")
+    ap.add_argument("--mode", default="recurrent", help="MILE's deployment mode: " + ", ".join(MODES)
+                    + " (default recurrent)")
     ap.add_argument("--skills", default=None, help=f"comma-separated skills (default all: {', '.join(available_skills())}), "
                     "or paths to skill .yaml files")
     ap.add_argument("--instances", type=int, default=None, help="the first N instances of each skill (default all)")
@@ -52,16 +55,18 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.batch is not None and args.batch < 1:
             raise TownError(f"--batch {args.batch}: instances driven at once, at least 1")
+        if args.mode not in MODES:
+            raise TownError(unknown("deployment mode", args.mode, list(MODES)))
         if args.json:
             check_output(args.json)
         video = video_config(args.video, "failed", 3) if args.video else None
         skills = args.skills.split(",") if args.skills else None
         out = run_skills(args.agent, args.checkpoint, args.profile, skills, args.instances,
-                         agent_kwargs(args.agent_kwargs), args.batch, video)
+                         agent_kwargs(args.agent_kwargs), args.batch, video, mode=args.mode)
     except (ScenarioError, TownError, CheckpointError, AgentError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print(f"{args.agent}, profile {out['profile']}: skills suite")
+    print(f"{args.agent}, profile {out['profile']}" + (f", {args.mode}" if args.checkpoint else "") + ": skills suite")
     print(f"{'skill':>13} {'passes':>7} {'rate':>7} {'95 % interval':>15} {'act':>7}  infractions seen")
     for skill in out["skills"]:
         print(row(skill))

@@ -118,18 +118,21 @@ def select(skills: list[str] | None, instances: int | None) -> list[tuple[str, l
 
 def run_skills(agent: str, checkpoint: str | None = None, profile: str = "small", skills: list[str] | None = None,
                instances: int | None = None, agent_kwargs: dict | None = None, batch: int | None = None,
-               video: VideoConfig | None = None, progress: Callable[[dict], None] | None = None) -> dict:
-    """The suite's result for one agent: {"skills": [row per skill], "instances": [...], ...}.
-    Raises ScenarioError or TownError (a bad skill file or name), CheckpointError, AgentError."""
+               video: VideoConfig | None = None, progress: Callable[[dict], None] | None = None,
+               mode: str = "recurrent") -> dict:
+    """The suite's result for one agent: {"skills": [row per skill], "instances": [...], ...}; a MILE
+    checkpoint deploys in `mode` (benchmark.evaluate.modes). Raises ScenarioError or TownError (a bad
+    skill file or name), CheckpointError, AgentError."""
     if instances is not None and instances < 1:
         raise ScenarioError(f"instances {instances}: the number of instances per skill, at least 1")
     chosen = select(skills, instances)
-    make_agent, used = agent_factory(agent, checkpoint, profile, agent_kwargs, decode=video.every if video else 0)
+    make_agent, used = agent_factory(agent, checkpoint, profile, agent_kwargs, mode=mode,
+                                     decode=video.every if video else 0)
     flat = [scenario for _, group in chosen for scenario in group]
     start = time.perf_counter()
     results = drive_instances(make_agent, flat, used, batch, video, progress)
     wall = time.perf_counter() - start
     rows = [summarise(name, [r for r in results if r["skill"] == name]) for name, _ in chosen]
-    return {"agent": agent, "checkpoint": checkpoint, "profile": used.name, "batch": batch or used.eval_batch,
+    return {"agent": agent, "checkpoint": checkpoint, "profile": used.name, "batch": batch or used.eval_batch, "mode": mode,
             "skills": rows, "instances": results, "wall_seconds": round(wall, 2),
             "agent_steps": sum(r["steps"] for r in results)}
