@@ -255,7 +255,7 @@ def _training_setup(profile_name: str, model_name: str, kernels_name: str | None
     from benchmark.config import compose
     from benchmark.models.registry import build_model
     from benchmark.profiles import profile_from
-    from benchmark.train.train_config import TrainConfig
+    from benchmark.settings import TrainConfig
 
     cfg = compose([f"profile={profile_name}", f"model={model_name}"])
     profile = profile_from(cfg)
@@ -499,7 +499,7 @@ def main(argv: list[str] | None = None) -> int:
         bench_ppo(args.checkpoint, args.steps or 2048)
         return 0
     if args.what == "train":
-        from benchmark.train.train_config import PRECISIONS
+        from benchmark.settings import PRECISIONS
 
         precisions = args.precision.split(",")
         bad = [p for p in precisions if p not in PRECISIONS]

@@ -43,10 +43,9 @@ def compose(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
 def group_classes() -> dict[str, type]:
     """The dataclass of each config group but model (whose class its name picks) and launcher."""
     from benchmark.data.collection import DataConfig
-    from benchmark.evaluate.eval_config import EvalConfig
     from benchmark.sensors.suite import SensorConfig
+    from benchmark.settings import EvalConfig, TrainConfig
     from benchmark.sim.world import WorldConfig
-    from benchmark.train.train_config import TrainConfig
 
     return {"train": TrainConfig, "world": WorldConfig, "sensors": SensorConfig, "data": DataConfig, "eval": EvalConfig}
 

@@ -12,9 +12,9 @@ from omegaconf import DictConfig
 
 from benchmark.config import ConfigError, compose
 from benchmark.data.collection import DataConfig
-from benchmark.evaluate.eval_config import EvalConfig
 from benchmark.kernels import KERNELS
 from benchmark.sensors.suite import SensorConfig
+from benchmark.settings import EvalConfig
 from benchmark.sim.town import TownError, unknown
 from benchmark.sim.world import WorldConfig
 from benchmark.typed import PROFILE_NAMES, build, typed

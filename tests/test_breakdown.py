@@ -7,9 +7,9 @@ from benchmark.config import compose
 from benchmark.data.dataset import synthetic_batch
 from benchmark.models.registry import build_model
 from benchmark.profiles import profile_from
+from benchmark.settings import TrainConfig
 from benchmark.train.breakdown import _flops, breakdown, parts_of, table
 from benchmark.train.loop import optimizer_for
-from benchmark.train.train_config import TrainConfig
 
 
 def _mile():

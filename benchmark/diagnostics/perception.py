@@ -45,10 +45,10 @@ from benchmark.models.trainable import OFFLINE, Phase  # noqa: E402
 from benchmark.profiles import profile_from  # noqa: E402
 from benchmark.progress import progress  # noqa: E402
 from benchmark.sensors.bev import CLASSES  # noqa: E402
+from benchmark.settings import TrainConfig  # noqa: E402
 from benchmark.train.loop import (autocast, batch_indices, bev_iou, check_depth_data,  # noqa: E402
                                   check_phases, collate, count_bev, one_cycle, optimizer_for, resolve_precision,
                                   seed_everything, split_shards)
-from benchmark.train.train_config import TrainConfig  # noqa: E402
 from benchmark.typed import PROFILE_NAMES, build  # noqa: E402
 
 FIELDS = ("image", "bev", "centre", "offset")  # and DEPTH where the data set holds it

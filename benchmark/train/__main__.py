@@ -21,7 +21,7 @@ Trains one model into `out` (default .cache/runs/<model>-<profile>-<seed>), coll
 profile's expert data first where missing; a killed run resumes from its last checkpoint.
 Every argument is a hydra override of benchmark/conf, for instance:
   model=mile profile=small seed=0 out=runs/mile   the model, the profile (scale), the seed
-  train.steps=2000 train.batch_size=16            the training loop (TrainConfig, benchmark/train/train_config.py)
+  train.steps=2000 train.batch_size=16            the training loop (TrainConfig, benchmark/settings.py)
   model.rssm.hidden=512                           a model setting (its config dataclass, e.g. MileConfig)
 A model of your own: its config folder on MILE_BENCH_CONFIG_PATH (examples/tiny_cnn.py shows how).
 """

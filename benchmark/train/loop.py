@@ -44,7 +44,7 @@ from benchmark.models.trainable import ON_POLICY, REINFORCEMENT, Phase, Trainabl
 from benchmark.profiles import profile_from
 from benchmark.progress import progress
 from benchmark.sensors.bev import CLASSES
-from benchmark.train.train_config import TrainConfig
+from benchmark.settings import TrainConfig
 from benchmark.typed import ConfigError, build, typed
 
 VALIDATION_FRACTION = 0.1

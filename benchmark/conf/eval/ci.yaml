@@ -1,6 +1,6 @@
 # Evaluation: routes cut to max_route_length; routes/weathers: the first N of a spec's lists (null: all). Profile ci.
 defaults:
-  - /schema/eval@_here_  # the defaults: EvalConfig (benchmark/evaluate/eval_config.py)
+  - /schema/eval@_here_  # the defaults: EvalConfig (benchmark/settings.py)
   - _self_
 max_route_length: 250.0
 routes: 2

@@ -1,5 +1,6 @@
-"""The training loop's settings (the `train` config group), apart from the loop so that the
-config tree can register their defaults without torch (benchmark.config)."""
+"""The settings of the training loop (the `train` config group) and of a profile's evaluation (`eval`),
+in a module of their own that needs neither torch nor the simulator, so that the config tree
+(benchmark.config) registers their defaults from below the stages that use them."""
 
 from __future__ import annotations
 
@@ -34,3 +35,22 @@ class TrainConfig:
             raise ConfigError(f"train.pct_start (the warm-up share of each phase) must be in (0, 1), got {self.pct_start}")
         if self.precision not in PRECISIONS:
             raise ConfigError(f"train.precision must be one of {', '.join(PRECISIONS)}, got {self.precision!r}")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """How a profile evaluates: its routes cut to `max_route_length` (m; None: whole), the first
+    `routes` of each spec's route list and `weathers` of its weathers (None: all), `batch` routes
+    driven at once, each `repeats` times with other traffic seeds (the paper drives three)."""
+
+    max_route_length: float | None = None
+    routes: int | None = None
+    weathers: int | None = None
+    batch: int = 1
+    repeats: int = 1
+
+    def __post_init__(self) -> None:
+        if self.batch < 1:
+            raise ConfigError(f"eval.batch: routes driven at once, at least 1, got {self.batch}")
+        if self.repeats < 1:
+            raise ConfigError(f"eval.repeats: traffic seeds per route, at least 1, got {self.repeats}")
