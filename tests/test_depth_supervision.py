@@ -37,6 +37,19 @@ def data_sets(tmp_path_factory) -> dict[bool, object]:
     return {depth: collect(replace(TINY, depth=depth), out, workers=1, quiet=True) for depth in (False, True)}
 
 
+def depth_losses(model, batch: dict, steps: int) -> tuple[float, float]:
+    """The depth loss at the first and the last of `steps` AdamW steps on one batch."""
+    opt = torch.optim.AdamW(model.parameters(), 1e-3)
+    seen = []
+    for _ in range(steps):
+        losses = model.losses(batch)
+        opt.zero_grad()
+        losses["total"].backward()
+        opt.step()
+        seen.append(float(losses["depth"].detach()))
+    return seen[0], seen[-1]
+
+
 def test_block_depth_is_each_blocks_median_with_the_sky_at_inf():
     depth = np.arange(16 * 24, dtype=np.float32).reshape(16, 24)
     depth[:8, 8:16] = np.inf  # a block of sky
@@ -127,16 +140,8 @@ def test_the_depth_loss_trains_the_depth_head_and_falls(data_sets):
     head = model.encoder.image.head[-1].weight.grad
     assert head is not None and head.abs().sum() > 0  # the loss reaches the depth head ...
     assert all(p.grad is None for p in model.bev_decoder.parameters())  # ... and nothing after the lift
-    opt = torch.optim.AdamW(model.parameters(), 1e-3)
-    first = None
-    for _ in range(10):
-        losses = model.losses(batch)
-        opt.zero_grad()
-        losses["total"].backward()
-        opt.step()
-        first = first or float(losses["depth"].detach())
-    assert float(losses["depth"].detach()) < 0.9 * first  # 3.79 -> 3.10 on this batch
-
+    first, last = depth_losses(model, batch, 10)
+    assert last < 0.9 * first  # 3.79 -> 3.10 on this batch
 
 
 def test_a_stride_4_depth_head_learns_each_blocks_depth_at_its_four_pixels(data_sets):
@@ -148,15 +153,9 @@ def test_a_stride_4_depth_head_learns_each_blocks_depth_at_its_four_pixels(data_
     _, _, logits = model.embed(batch["image"].flatten(0, 1), batch["route_map"].flatten(0, 1).float(),
                                batch["speed"].flatten(0, 1), with_depth=True)
     assert logits.shape[-2:] == (10, 26) and batch[DEPTH].shape[-2:] == (5, 13)  # the ci crop, 40 x 104
-    opt = torch.optim.AdamW(model.parameters(), 1e-3)
-    first = None
-    for _ in range(20):
-        losses = model.losses(batch)
-        opt.zero_grad()
-        losses["total"].backward()
-        opt.step()
-        first = first or float(losses["depth"].detach())
-    assert float(losses["depth"].detach()) < 0.9 * first
+    first, last = depth_losses(model, batch, 20)
+    assert last < 0.9 * first
+
 
 def test_with_the_switch_off_the_model_is_the_one_it_was():
     """The depth loss builds no parameter: the same seed gives the same weights, with or without
