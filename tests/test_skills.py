@@ -17,7 +17,7 @@ from benchmark.skills import run_skills
 from benchmark.skills.rules import wilson
 from benchmark.skills.scenario import SCENARIO_DIR, load_skill
 from benchmark.skills.stage import Stage
-from benchmark.skills.suite import drive_instances
+from benchmark.skills.trials import drive_instances
 from benchmark.sim.expert import Expert
 
 RED_BRAKE = "examples/red_brake.py:RedBrake"

@@ -2,6 +2,6 @@
 each (stop at a red light, follow a braking car, give way to a pedestrian...), with pass rules from
 the world's own events. `python -m benchmark.skills --agent A`; docs/skills.md."""
 
-from benchmark.skills.suite import run_skills
+from benchmark.skills.trials import run_skills
 
 __all__ = ["run_skills"]

@@ -21,7 +21,7 @@ from benchmark.evaluate.agents import CheckpointError
 from benchmark.evaluate.modes import MODES
 from benchmark.sim.town import TownError, unknown
 from benchmark.skills.scenario import ScenarioError, available_skills
-from benchmark.skills.suite import run_skills
+from benchmark.skills.trials import run_skills
 from benchmark.specs.records import write_json
 
 
