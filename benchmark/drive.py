@@ -13,9 +13,6 @@ collision, the other actor's bearing; the printout splits the vehicle collisions
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import json
-import os
 import sys
 from pathlib import Path
 
@@ -24,7 +21,8 @@ from benchmark.evaluate.agent_import import AgentError
 from benchmark.evaluate.agents import MODES, CheckpointError
 from benchmark.evaluate.closed_loop import REPEAT_SEED_STRIDE, drive_routes
 from benchmark.evaluate.factory import agent_factory
-from benchmark.evaluate.video import ROUTES as VIDEO_ROUTES, VideoConfig
+from benchmark.evaluate.options import agent_kwargs, check_output, video_config
+from benchmark.files import write_json
 from benchmark.metrics import collision_sides
 from benchmark.models.registry import BASELINES
 from benchmark.profiles import get_profile
@@ -33,7 +31,6 @@ from benchmark.sim.env import road_map_of
 from benchmark.sim.expert import AGENTS as PRIVILEGED
 from benchmark.sim.town import TownError, unknown
 from benchmark.sim.weather import get_weather
-from benchmark.specs.records import write_json
 
 COLUMNS = ("driving_score", "route_completion", "infraction_penalty", "reward", "norm_reward", "km")
 
@@ -153,42 +150,6 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         write_json(Path(args.json), out)  # whole or not at all
     return 0
-
-
-def video_config(folder: str, routes: str, every: int) -> VideoConfig:
-    """The videos' settings, checked (and their folder made) before anything drives."""
-    if routes not in VIDEO_ROUTES:
-        raise TownError(unknown("--video-routes", routes, list(VIDEO_ROUTES)))
-    if every < 1:
-        raise TownError(f"--video-every {every}: record every n-th tick, n at least 1")
-    path = Path(folder)
-    if path.exists() and not path.is_dir():
-        raise TownError(f"--video {folder}: a file, not a folder")
-    if importlib.util.find_spec("imageio") is None or importlib.util.find_spec("imageio_ffmpeg") is None:
-        raise TownError("--video needs the video extra: pip install -e '.[video]' (imageio, imageio-ffmpeg)")
-    path.mkdir(parents=True, exist_ok=True)
-    return VideoConfig(path, routes, every)
-
-
-def agent_kwargs(text: str) -> dict:
-    try:
-        kwargs = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise TownError(f"--agent-kwargs {text!r}: not JSON ({err.msg})") from None
-    if not isinstance(kwargs, dict):
-        raise TownError(f"--agent-kwargs {text!r}: expected a JSON object, such as '{{\"threshold\": 40}}'")
-    return kwargs
-
-
-def check_output(path: str) -> None:
-    """Fail before driving when the results could not be written."""
-    target = Path(path)
-    if target.is_dir():
-        raise TownError(f"--json {path}: is a folder; give a file name")
-    if not target.parent.is_dir():
-        raise TownError(f"--json {path}: the folder {target.parent} does not exist")
-    if not os.access(target.parent, os.W_OK):
-        raise TownError(f"--json {path}: the folder {target.parent} is not writable")
 
 
 if __name__ == "__main__":

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
+from benchmark.files import write_json
 from benchmark.specs.compare import load_records, main
 from benchmark.specs.launchers import SlurmQueue, load_launcher, slurm_parameters
-from benchmark.specs.records import write_json
 
 
 def record(unit: str, metrics: dict, status: str = "done", spec: str = "tiny") -> dict:

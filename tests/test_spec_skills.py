@@ -16,13 +16,13 @@ from pathlib import Path
 import pytest
 import yaml
 
+from benchmark.files import write_json
 from benchmark.run import main, render
 from benchmark.skills import __main__ as skills_cli
 from benchmark.specs.budget import models
 from benchmark.specs.costs import SKILL_INSTANCE_S, CostModel
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.specs.plan import expand
-from benchmark.specs.records import write_json
 from benchmark.specs.schema import load_spec
 
 STEPS = ["train.steps=12", "train.checkpoint_every=4", "train.log_every=4"]

@@ -10,10 +10,11 @@ from pathlib import Path
 import pytest
 import yaml
 
+from benchmark.files import write_json
 from benchmark.run import main, some_variants
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.specs.plan import Unit, config_hash, expand
-from benchmark.specs.records import read_json, write_json
+from benchmark.specs.records import read_json
 from benchmark.specs.costs import CostModel, training_steps
 from benchmark.specs.schema import load_spec
 from benchmark.specs.units import Context, execute

@@ -15,14 +15,14 @@ import sys
 from pathlib import Path
 
 from benchmark.cli import add_profile
-from benchmark.drive import agent_kwargs, check_output, video_config
 from benchmark.evaluate.agent_import import AgentError
 from benchmark.evaluate.agents import CheckpointError
 from benchmark.evaluate.modes import MODES
+from benchmark.evaluate.options import agent_kwargs, check_output, video_config
+from benchmark.files import write_json
 from benchmark.sim.town import TownError, unknown
 from benchmark.skills.scenario import ScenarioError, available_skills
 from benchmark.skills.trials import run_skills
-from benchmark.specs.records import write_json
 
 
 def row(skill: dict) -> str:

@@ -26,8 +26,9 @@ from submitit.core.utils import FailedJobError
 from tqdm import tqdm
 
 from benchmark.cores import usable_cores
+from benchmark.files import write_json
 from benchmark.specs.plan import Unit, unit_from, unit_to
-from benchmark.specs.records import read_json, write_json
+from benchmark.specs.records import read_json
 from benchmark.specs.units import Context, execute, unit_threads
 from benchmark.typed import CONF_DIR, build
 

@@ -12,7 +12,6 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import json
-import os
 import platform
 import socket
 import subprocess
@@ -25,16 +24,6 @@ from typing import Iterator
 from benchmark.specs.paths import REPO
 
 PACKAGES = ("torch", "numpy", "highway-env", "gymnasium", "hydra-core", "submitit", "pandas", "scipy")
-
-
-def write_json(path: Path, data: dict) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=1, default=float)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def read_json(path: Path) -> dict | None:

@@ -15,8 +15,9 @@ from functools import lru_cache
 from pathlib import Path
 
 from benchmark import kernels
+from benchmark.files import write_json
 from benchmark.specs.plan import Unit, run_dir
-from benchmark.specs.records import environment, locked, read_json, write_json
+from benchmark.specs.records import environment, locked, read_json
 
 # infraction type -> the per-km metric key of Table 5
 PER_KM = {"red_light": "red_light_per_km", "collision_vehicle": "vehicle_collision_per_km",
