@@ -13,7 +13,8 @@ overrides what it needs:
   set_progress(p)    the share of training done, told before every step
   on_policy          DAgger rounds: the model drives, the expert labels (benchmark/models/on_policy.py)
   reinforce(phase, data, out, quiet), reinforcement_summary(phase, out)
-                     a reinforcement phase's training in the simulator, and what it reports
+                     a reinforcement phase's training in the simulator, and what it reports (a
+                     `Reinforced` model: one that declares such a phase)
   validation(batch)  its own open-loop scores, where it outputs no action (LAV's waypoints)
   view               (S, S) bool, the BEV cells whose labels it learns and is scored on (the rest read
                      as background: benchmark.data.dataset.hide_unseen); None, all of them
@@ -89,17 +90,19 @@ class Trainable(nn.Module, ABC):
     def set_progress(self, progress: float) -> None:
         """Nothing to switch by default."""
 
-    def reinforce(self, phase: Phase, data: DataConfig, out: Path, quiet: bool) -> None:
-        """A reinforcement phase: train in the simulator, on episodes of `data`'s settings, going on
-        from what an earlier process of the run left in `out`."""
-        raise NotImplementedError(f"{type(self).__name__} declares the reinforcement phase {phase.name!r} "
-                                  "but no `reinforce`")
-
-    def reinforcement_summary(self, phase: Phase, out: Path) -> dict:
-        """What a reinforcement phase reports in the run's result, from what it left in `out`."""
-        raise NotImplementedError(f"{type(self).__name__} declares the reinforcement phase {phase.name!r} "
-                                  "but no `reinforcement_summary`")
-
     def validation(self, batch: dict[str, torch.Tensor]) -> dict[str, float] | None:
         """None: the loop scores the actions of `forward(batch)`."""
         return None
+
+
+class Reinforced(Trainable):
+    """A model whose phases include a reinforcement phase: it trains itself in the simulator there."""
+
+    @abstractmethod
+    def reinforce(self, phase: Phase, data: DataConfig, out: Path, quiet: bool) -> None:
+        """A reinforcement phase: train in the simulator, on episodes of `data`'s settings, going on
+        from what an earlier process of the run left in `out`."""
+
+    @abstractmethod
+    def reinforcement_summary(self, phase: Phase, out: Path) -> dict:
+        """What a reinforcement phase reports in the run's result, from what it left in `out`."""

@@ -40,7 +40,7 @@ from benchmark.data.dataset import SequenceDataset
 from benchmark.models.losses import kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
-from benchmark.models.trainable import ON_POLICY, REINFORCEMENT, Phase, Trainable
+from benchmark.models.trainable import ON_POLICY, REINFORCEMENT, Phase, Reinforced, Trainable
 from benchmark.profiles import profile_from
 from benchmark.progress import progress
 from benchmark.sensors.bev import CLASSES
@@ -344,6 +344,9 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
                                view=model.view)
         return data, list(range(len(data))), on_policy_frames
 
+    if any(p.kind == REINFORCEMENT for p in phases) and not isinstance(model, Reinforced):
+        raise TypeError(f"{type(model).__name__} declares a reinforcement phase but is no Reinforced model "
+                        "(benchmark.models.trainable.Reinforced: reinforce, reinforcement_summary)")
     precision = resolve_precision(tcfg.precision, device)
     run = Run(model, tcfg, phases, out, device, precision, int(cfg.seed), quiet)
     start = run.phase  # where the run starts or resumes: its data loads before the log opens

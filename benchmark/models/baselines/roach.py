@@ -31,7 +31,7 @@ from benchmark.models.baselines.common import (CameraEncoder, PerceptionConfig, 
 from benchmark.models.baselines.targets import roach_reward
 from benchmark.models.encoder import SPEED_SCALE
 from benchmark.models.on_policy import OnPolicyConfig
-from benchmark.models.trainable import REINFORCEMENT, Phase
+from benchmark.models.trainable import REINFORCEMENT, Phase, Reinforced
 from benchmark.typed import late
 
 if TYPE_CHECKING:
@@ -141,7 +141,7 @@ def mean_action(concentration: torch.Tensor) -> torch.Tensor:
 PRIVILEGED = ("bev", "route_map", "speed", PREVIOUS_ACTION)  # what the coach reads
 
 
-class Roach(TeacherStudent):
+class Roach(TeacherStudent, Reinforced):
     fields = ("image", "route_map", "speed", "action", "bev", "route", "vehicles", "light", PREVIOUS_ACTION)
     inputs = ("image", "route_map", "speed")
 
