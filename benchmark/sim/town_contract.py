@@ -301,9 +301,14 @@ def _roads(data: Any, junctions: dict[str, Junction], source: str) -> tuple[Road
                 raise TownError(f"{where}.obstacles[{k}].lane: {o.lane}, but road {road.name} has {lanes} {o.side} "
                                 f"lane(s); allowed: -1 (the kerb strip) to {lanes - 1}")
         roads.append(road)
-    if not roads:
-        raise TownError(f"{source}: roads: a town needs at least one road, got none")
-    return tuple(roads)
+    return _at_least_one(roads, source, "roads", "road")
+
+
+def _at_least_one(items: list, source: str, key: str, what: str) -> tuple:
+    """`items` as a tuple; a town with none of them is refused, naming the key."""
+    if not items:
+        raise TownError(f"{source}: {key}: a town needs at least one {what}, got none")
+    return tuple(items)
 
 
 def _arms(town: Town) -> dict[str, list[str]]:
@@ -383,9 +388,7 @@ def _routes(data: Any, town: Town) -> tuple[Route, ...]:
                 raise TownError(f"{where}.path[{k + 2}] ({route.name}): turns back to {a} at {b}; a route cannot "
                                 f"make a U-turn")
         routes.append(route)
-    if not routes:
-        raise TownError(f"{source}: routes: a town needs at least one route (a list of junction paths), got none")
-    return tuple(routes)
+    return _at_least_one(routes, source, "routes", "route (a list of junction paths)")
 
 
 def road_map(town: Town):
