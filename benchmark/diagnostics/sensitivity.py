@@ -86,7 +86,8 @@ def lift_statistics(model, batch: dict[str, torch.Tensor]) -> dict[str, float] |
 def latent_channel(model, batch: dict[str, torch.Tensor]) -> dict[str, float] | None:
     """The posterior's mean sigma, the std of its mean over the frames (per dimension, averaged),
     the KL to the prior in nats a frame, and the BEV IoU (mean over the classes present) decoded
-    from the posterior sample and from its mean; None for a model without an RSSM."""
+    from the posterior sample and from its mean, and the sample's per-class IoU at each frame of the
+    window; None for a model without an RSSM."""
     from benchmark.models.losses import gaussian_kl
     from benchmark.sensors.bev import CLASSES
     from benchmark.train.loop import bev_iou, count_bev
@@ -104,9 +105,16 @@ def latent_channel(model, batch: dict[str, torch.Tensor]) -> dict[str, float] | 
             torch.manual_seed(0)
             rollout = model.rssm(emb_t, actions, sample=sample)
             latent = model.latent(rollout.h, rollout.s).transpose(0, 1).flatten(0, 1)  # (B*T, L)
+            logits = model.heads(latent, route)["bev"]["segmentation"][-1]
             inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
-            count_bev(model.heads(latent, route)["bev"]["segmentation"][-1], batch["bev"].flatten(0, 1), inter, union)
+            count_bev(logits, batch["bev"].flatten(0, 1), inter, union)
             out["iou_sample" if sample else "iou_mean"] = bev_iou(inter, union)["val_bev_iou"]
+            if sample:  # by the frame's place in its window: what the state keeps once it has a past
+                out["iou_by_frame"] = []
+                for t in range(T):
+                    inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
+                    count_bev(logits.view(B, T, *logits.shape[1:])[:, t], batch["bev"][:, t], inter, union)
+                    out["iou_by_frame"].append(bev_iou(inter, union).get("val_bev_iou_by_class", {}))
         post, prior = rollout.posterior, rollout.prior  # (T, B, S...) of the mean's rollout, the loop's last
         out["sigma"] = float(post.sigma.float().mean())
         out["mu_spread"] = float(post.mu.float().flatten(0, 1).flatten(1).std(0).mean())
@@ -153,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"stochastic state: posterior sigma {latent['sigma']:.3f} over a mean that spreads {latent['mu_spread']:.3f} "
               f"between frames; KL to the prior {latent['kl']:.2f} nats a frame; BEV IoU decoded from the sample "
               f"{latent['iou_sample']:.3f}, from the posterior's mean {latent['iou_mean']:.3f}")
+        by_frame = ", ".join(f"{by.get('vehicle', 0.0):.3f} / {by.get('red_light', 0.0):.3f} / {by.get('road', 0.0):.3f}"
+                             for by in latent["iou_by_frame"])
+        print(f"BEV IoU by frame of the window (vehicle / red light / road): {by_frame}")
     return 0
 
 
