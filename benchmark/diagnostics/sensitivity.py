@@ -106,15 +106,14 @@ def latent_channel(model, batch: dict[str, torch.Tensor]) -> dict[str, float] | 
             rollout = model.rssm(emb_t, actions, sample=sample)
             latent = model.latent(rollout.h, rollout.s).transpose(0, 1).flatten(0, 1)  # (B*T, L)
             logits = model.heads(latent, route)["bev"]["segmentation"][-1]
-            inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
-            count_bev(logits, batch["bev"].flatten(0, 1), inter, union)
+            logits = logits.view(B, T, *logits.shape[1:])
+            frames = [(torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))) for _ in range(T)]
+            for t, (inter, union) in enumerate(frames):
+                count_bev(logits[:, t], batch["bev"][:, t], inter, union)
+            inter, union = sum(i for i, _ in frames), sum(u for _, u in frames)  # the whole window's
             out["iou_sample" if sample else "iou_mean"] = bev_iou(inter, union)["val_bev_iou"]
             if sample:  # by the frame's place in its window: what the state keeps once it has a past
-                out["iou_by_frame"] = []
-                for t in range(T):
-                    inter, union = torch.zeros(len(CLASSES)), torch.zeros(len(CLASSES))
-                    count_bev(logits.view(B, T, *logits.shape[1:])[:, t], batch["bev"][:, t], inter, union)
-                    out["iou_by_frame"].append(bev_iou(inter, union).get("val_bev_iou_by_class", {}))
+                out["iou_by_frame"] = [bev_iou(i, u).get("val_bev_iou_by_class", {}) for i, u in frames]
         post, prior = rollout.posterior, rollout.prior  # (T, B, S...) of the mean's rollout, the loop's last
         out["sigma"] = float(post.sigma.float().mean())
         out["mu_spread"] = float(post.mu.float().flatten(0, 1).flatten(1).std(0).mean())
