@@ -114,6 +114,39 @@ def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrup
     assert (out / CHECKPOINT).read_bytes() == kept
 
 
+def test_single_frame_steps_train_on_as_many_frames_a_step_then_on_windows(tmp_path, data_root, uninterrupted,
+                                                                           monkeypatch):
+    cfg = compose(["profile=ci", *STEPS[:-2], "train.steps=6", "train.single_frame_steps=4", "data.episodes=4",
+                   "data.frames=30"])
+    from benchmark.models import mile
+    shapes, losses = [], mile.Mile.losses
+
+    def recorded(self, batch):
+        shapes.append(tuple(batch["image"].shape[:2]))
+        return losses(self, batch)
+
+    monkeypatch.setattr(mile.Mile, "losses", recorded)
+    train(cfg, tmp_path, data_root, quiet=True)
+    B, T = cfg.train.batch_size, cfg.train.sequence_length
+    assert T > 1 and shapes == [(B * T, 1)] * 4 + [(B, T)] * 2
+    log = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
+    assert [line["step"] for line in log] == [2, 4, 6] and all(np.isfinite(line["total"]) for line in log)
+
+
+@pytest.mark.parametrize("override, message", [
+    ("train.single_frame_steps=12", "must be at least 0 and below train.steps=12"),
+    ("train.single_frame_steps=-1", "must be at least 0"),
+])
+def test_single_frame_steps_out_of_range_fail_naming_the_key(override, message):
+    with pytest.raises(ConfigError, match=message):
+        check_config(compose(["profile=ci", *STEPS, override]))
+
+
+def test_single_frame_steps_of_a_single_frame_run_fail_naming_the_key():
+    with pytest.raises(ConfigError, match="single_frame_steps=2: mile trains on single frames throughout"):
+        check_config(compose(["profile=ci", *STEPS, "train.sequence_length=1", "train.single_frame_steps=2"]))
+
+
 @pytest.mark.parametrize("mode", ["reset", "recurrent", "recurrent_noise"])
 def test_deployment_modes_drive(uninterrupted, mode):
     model, profile, cfg = load_checkpoint(uninterrupted)

@@ -40,7 +40,7 @@ from benchmark.data.dataset import SequenceDataset
 from benchmark.models.losses import kl_balancing
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.registry import build_model, model_config
-from benchmark.models.trainable import ON_POLICY, REINFORCEMENT, Phase, Reinforced, Trainable
+from benchmark.models.trainable import OFFLINE, ON_POLICY, REINFORCEMENT, Phase, Reinforced, Trainable
 from benchmark.profiles import profile_from
 from benchmark.progress import progress
 from benchmark.sensors.bev import CLASSES
@@ -60,6 +60,9 @@ def check_config(cfg: DictConfig) -> None:
     typed(int, cfg.seed, "seed")
     tcfg = build(TrainConfig, cfg.train, "train")
     check_depth_data(cfg)
+    if tcfg.single_frame_steps and sequence_length(cfg) == 1:
+        raise ConfigError(f"train.single_frame_steps={tcfg.single_frame_steps}: {cfg.model.name} trains on single "
+                          "frames throughout (train.sequence_length=1 or a single-frame model); leave it 0")
     if profile_from(cfg).kernels == "portable" and tcfg.threads != 1:
         raise ConfigError(f"train.threads: portable kernels compute on one thread (a reduction split over more "
                           f"sums in another order), got {tcfg.threads}")
@@ -177,6 +180,11 @@ def check_phases(phases: list[Phase], tcfg: TrainConfig) -> None:
     """OneCycleLR divides by its warm-up's length, pct_start x steps - 1 steps: a phase whose
     warm-up is exactly one step cannot be scheduled."""
     scheduled = stepping(phases)
+    first = scheduled[0]
+    if tcfg.single_frame_steps and (first.kind != OFFLINE or tcfg.single_frame_steps >= first.end):
+        raise ConfigError(f"train.single_frame_steps={tcfg.single_frame_steps}: the single frames come from the expert "
+                          f"data of the first phase, {first.name} ({first.steps} steps, {first.kind}); "
+                          "give fewer than its steps")
     for k, phase in enumerate(scheduled):
         if float(tcfg.pct_start * phase.steps) - 1 == 0:
             raise ConfigError(f"train.steps={tcfg.steps}: training phase {k + 1} of {len(scheduled)} would have "
@@ -228,6 +236,7 @@ class Run:
         # seconds the run had trained at its checkpoint (a killed run's too): the log and result count the whole run
         self.saved = ckpt.get("seconds", 0.0) if ckpt else 0.0
         self.quiet = quiet
+        self.single: tuple[SequenceDataset, list[int], int] | None = None  # data, pool, frames a step (train())
 
     def phase_at(self, step: int) -> Phase:
         """The phase whose steps `step` starts (the last once training is done)."""
@@ -257,13 +266,20 @@ class Run:
                      "scheduler": self.scheduler.state_dict(), "rng": torch.get_rng_state(), "step": self.step,
                      "loss": self.last, "seconds": self.saved}, self.path)
 
+    def items(self, data: SequenceDataset, pool: list[int]) -> list[dict[str, torch.Tensor]]:
+        """The current step's windows of `data`, or during train.single_frame_steps its single frames."""
+        if self.step < self.tcfg.single_frame_steps:
+            frames, frame_pool, batch = self.single
+            return [frames[i] for i in batch_indices(frame_pool, batch, self.step, self.seed)]
+        return [data[i] for i in batch_indices(pool, self.tcfg.batch_size, self.step, self.seed)]
+
     def phase_to_end(self, phase: Phase, data: SequenceDataset, pool: list[int]) -> None:
         """The steps of `phase` on `data`. Its last step switches to the next phase's schedule
         before it logs and checkpoints, so a run resumed there starts that phase."""
         model, tcfg = self.model, self.tcfg
         self.phase, following = phase, self.scheduled[self.scheduled.index(phase) + 1:]
         while self.step < phase.end:
-            batch = collate([data[i] for i in batch_indices(pool, tcfg.batch_size, self.step, self.seed)], self.device)
+            batch = collate(self.items(data, pool), self.device)
             model.set_progress(self.step / tcfg.steps)
             with autocast(self.device, self.precision):
                 losses = model.losses(batch)
@@ -351,6 +367,9 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     run = Run(model, tcfg, phases, out, device, precision, int(cfg.seed), quiet)
     start = run.phase  # where the run starts or resumes: its data loads before the log opens
     data, pool, on_policy_frames = training_data(start)
+    if run.step < tcfg.single_frame_steps:  # within the first, offline, phase (check_config)
+        frames = SequenceDataset(root, model.window(1), stride=1, fields=fields, shards=train_shards, view=model.view)
+        run.single = (frames, list(range(len(frames))), tcfg.batch_size * T)
     run.open()
     model.train()
     for phase in phases:
