@@ -1,6 +1,7 @@
 """Collection is resumable: a second run does nothing, a SIGKILLed run leaves no half shard and
 completes on restart, and every shard loads into the sequence dataset."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -15,6 +16,7 @@ import pytest
 import torch
 from omegaconf import OmegaConf
 
+from benchmark.config import compose
 from benchmark.data.collection import collect
 from benchmark.data.dataset import PREVIOUS_ACTION, SequenceDataset, ShardError, load_shard
 from benchmark.profiles import get_profile, profile_from
@@ -164,14 +166,37 @@ def test_bev_classes_counts_each_class_s_pixels_and_frames(tmp_path, capsys):
     np.save(shard / "bev.npy", bev)
     (shard / "episode.json").write_text(json.dumps({"frames": 2}))
     (shard.parent / "manifest.json").write_text(json.dumps({"shards": ["shard-00000"]}))
+    # a 4 x 4 grid of 1 m cells: column centres 1.5, 0.5, 0.5 and 1.5 m beside the ego's axis, all within 2 m
+    bev_config = {"size": 4, "resolution": 1.0, "behind": 1.0}
+    (shard.parent / "config.json").write_text(json.dumps({"config": {"sensors": {"bev": bev_config}}}))
     counts = bev_classes.class_counts(shard.parent)
     red, road = CLASSES.index("red_light"), CLASSES.index("road")
     assert int(counts["total"]) == 2 and counts["pixels"].sum() == 32
     assert (counts["pixels"][road], counts["frames"][road]) == (6, 2)
     assert (counts["pixels"][red], counts["frames"][red]) == (2, 1)
+    assert counts["lateral"][red] == 2.0 and counts["lateral"][road] == 2 * (1.5 + 0.5 + 0.5)
     assert bev_classes.main([str(shard.parent)]) == 0
     red_line = next(line for line in capsys.readouterr().out.splitlines() if "red_light" in line)
-    assert red_line.split()[1:] == ["6.250", "50.0", "2.0"]
+    assert red_line.split()[1:] == ["6.250", "50.0", "2.0", "1.0", "100.0"]
+
+
+def test_bev_classes_in_view_counts_only_the_cells_the_camera_sees(tmp_path):
+    """At small, a frame of road everywhere: in view, the class's pixels are the camera's cells."""
+    from benchmark.diagnostics import bev_classes
+    from benchmark.sensors.bev import camera_view
+
+    sensors = profile_from(compose(["profile=small"])).sensors
+    shard = tmp_path / "shard-00000"
+    shard.mkdir()
+    np.save(shard / "bev.npy", np.ones((1, sensors.bev.size, sensors.bev.size), np.uint8))
+    (shard / "episode.json").write_text(json.dumps({"frames": 1}))
+    (tmp_path / "manifest.json").write_text(json.dumps({"shards": ["shard-00000"]}))
+    (tmp_path / "config.json").write_text(json.dumps({"config": {"sensors": {
+        "bev": dataclasses.asdict(sensors.bev), "camera": dataclasses.asdict(sensors.camera)}}}))
+    seen = camera_view(sensors.bev, sensors.camera).sum()
+    assert 0 < seen < sensors.bev.size ** 2
+    assert bev_classes.class_counts(tmp_path, view=True)["pixels"][1] == seen
+    assert bev_classes.class_counts(tmp_path)["pixels"][1] == sensors.bev.size ** 2
 
 
 def test_the_pulses_peak_scales_every_pulse():
