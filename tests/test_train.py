@@ -233,10 +233,11 @@ def test_sensitivity_probe_finds_the_camera_in_the_embedding(uninterrupted, caps
     assert channel, lines[9]
     sigma, spread, kl, *ious = map(float, channel.groups())
     assert 0.1 <= sigma <= 2.1 and spread > 0 and kl > 0 and all(0 <= v <= 1 for v in ious)
-    assert lines[10].startswith("BEV IoU by frame of the window (vehicle / red light / road): "), lines[10]
-    frames = lines[10].split(": ", 1)[1].split(", ")
+    assert lines[10].startswith("BEV IoU by frame of the window (vehicle / red light / road; - where absent): ")
+    frames = [frame.split(" / ") for frame in lines[10].split(": ", 1)[1].split(", ")]
     assert len(frames) == int(lines[0].split(" of ")[1].split()[0])  # one per frame of the window
-    assert all(0 <= float(v) <= 1 for frame in frames for v in frame.split(" / "))
+    assert all(v == "-" or 0 <= float(v) <= 1 for frame in frames for v in frame)
+    assert all(road != "-" for *_, road in frames)  # every frame holds road
 
 
 def test_light_probe_reads_mile_s_latent_state_at_each_window_s_last_frame(uninterrupted, data_root):

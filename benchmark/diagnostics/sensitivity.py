@@ -160,9 +160,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"stochastic state: posterior sigma {latent['sigma']:.3f} over a mean that spreads {latent['mu_spread']:.3f} "
               f"between frames; KL to the prior {latent['kl']:.2f} nats a frame; BEV IoU decoded from the sample "
               f"{latent['iou_sample']:.3f}, from the posterior's mean {latent['iou_mean']:.3f}")
-        by_frame = ", ".join(f"{by.get('vehicle', 0.0):.3f} / {by.get('red_light', 0.0):.3f} / {by.get('road', 0.0):.3f}"
+        # "-": a class neither predicted nor labelled in that frame, whose IoU is undefined, not 0
+        by_frame = ", ".join(" / ".join(f"{by[c]:.3f}" if c in by else "-" for c in ("vehicle", "red_light", "road"))
                              for by in latent["iou_by_frame"])
-        print(f"BEV IoU by frame of the window (vehicle / red light / road): {by_frame}")
+        print(f"BEV IoU by frame of the window (vehicle / red light / road; - where absent): {by_frame}")
     return 0
 
 
