@@ -5,9 +5,12 @@ version: 1
 reproduces: Table 2
 description: MILE ablations, each one switch of the model config, against MILE and the expert.
 variants:
-  - {name: single_frame_no_3d, label: "Single frame, no 3D", overrides: [model.recurrent=false, model.encoder.lift=false]}
+  # No 3D: no lift-splat, so no depth head for the depth loss that small's MILE learns beside its BEV
+  - name: single_frame_no_3d
+    label: "Single frame, no 3D"
+    overrides: [model.recurrent=false, model.encoder.lift=false, model.losses.depth=0.0]
   - {name: single_frame, label: Single frame, overrides: [model.recurrent=false]}
-  - {name: no_3d, label: No 3D, overrides: [model.encoder.lift=false]}
+  - {name: no_3d, label: No 3D, overrides: [model.encoder.lift=false, model.losses.depth=0.0]}
   - {name: no_kl, label: No prior/post. matching, overrides: [model.losses.kl=0.0]}
   - name: no_segmentation
     label: No segmentation

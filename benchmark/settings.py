@@ -24,15 +24,8 @@ class TrainConfig:
     log_every: int = 50
     checkpoint_every: int = 1000
     threads: int = 2
-    # The first steps train a recurrent model on single frames, batch_size x sequence_length of them (a
-    # step's compute unchanged): a step then learns from that many scenes, where its windows' frames,
-    # 0.2 s apart, are near copies of batch_size scenes (docs/experiments.md, "single-frame warm-up").
-    single_frame_steps: int = 0
 
     def __post_init__(self) -> None:
-        if not 0 <= self.single_frame_steps < self.steps:
-            raise ConfigError(f"train.single_frame_steps must be at least 0 and below train.steps={self.steps}, "
-                              f"got {self.single_frame_steps}")
         for name in ("steps", "batch_size", "sequence_length", "log_every", "checkpoint_every", "threads"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"train.{name} must be at least 1, got {getattr(self, name)}")

@@ -114,9 +114,9 @@ def test_nan_loss_stops_and_keeps_the_checkpoint(tmp_path, data_root, uninterrup
     assert (out / CHECKPOINT).read_bytes() == kept
 
 
-def test_single_frame_steps_train_on_as_many_frames_a_step_then_on_windows(tmp_path, data_root, uninterrupted,
+def test_single_frames_first_train_on_as_many_frames_a_step_then_on_windows(tmp_path, data_root, uninterrupted,
                                                                            monkeypatch):
-    cfg = compose(["profile=ci", *STEPS[:-2], "train.steps=6", "train.single_frame_steps=4", "data.episodes=4",
+    cfg = compose(["profile=ci", *STEPS[:-2], "train.steps=6", "model.single_frames=0.67", "data.episodes=4",
                    "data.frames=30"])
     from benchmark.models import mile
     shapes, losses = [], mile.Mile.losses
@@ -128,23 +128,37 @@ def test_single_frame_steps_train_on_as_many_frames_a_step_then_on_windows(tmp_p
     monkeypatch.setattr(mile.Mile, "losses", recorded)
     train(cfg, tmp_path, data_root, quiet=True)
     B, T = cfg.train.batch_size, cfg.train.sequence_length
-    assert T > 1 and shapes == [(B * T, 1)] * 4 + [(B, T)] * 2
+    assert T > 1 and shapes == [(B * T, 1)] * 4 + [(B, T)] * 2  # round(0.67 x 6) = 4 steps on single frames
     log = [json.loads(line) for line in (tmp_path / "metrics.jsonl").read_text().splitlines()]
     assert [line["step"] for line in log] == [2, 4, 6] and all(np.isfinite(line["total"]) for line in log)
 
 
-@pytest.mark.parametrize("override, message", [
-    ("train.single_frame_steps=12", "must be at least 0 and below train.steps=12"),
-    ("train.single_frame_steps=-1", "must be at least 0"),
+@pytest.mark.parametrize("overrides, message", [
+    (["model.single_frames=1"], "model.single_frames: the share of the offline steps on single frames"),
+    (["model.single_frames=-0.1"], "at least 0 and below 1, got -0.1"),
+    (["model.single_frames=0.5", "train.sequence_length=1"], "every step is on single frames already"),
 ])
-def test_single_frame_steps_out_of_range_fail_naming_the_key(override, message):
+def test_single_frames_out_of_range_fail_naming_the_key(overrides, message):
     with pytest.raises(ConfigError, match=message):
-        check_config(compose(["profile=ci", *STEPS, override]))
+        check_config(compose(["profile=ci", *STEPS, *overrides]))
 
 
-def test_single_frame_steps_of_a_single_frame_run_fail_naming_the_key():
-    with pytest.raises(ConfigError, match="single_frame_steps=2: mile trains on single frames throughout"):
-        check_config(compose(["profile=ci", *STEPS, "train.sequence_length=1", "train.single_frame_steps=2"]))
+def test_the_single_frame_model_ignores_single_frames():
+    from benchmark.models.registry import build_model
+    from benchmark.profiles import profile_from
+
+    cfg = compose(["profile=ci", *STEPS, "model.single_frames=0.5", "model.recurrent=false"])
+    check_config(cfg)
+    assert build_model(cfg.model, profile_from(cfg).sensors).single_frame_steps(100) == 0
+    cfg = compose(["profile=ci", *STEPS, "model.single_frames=0.5"])
+    assert build_model(cfg.model, profile_from(cfg).sensors).single_frame_steps(100) == 50
+
+
+def test_single_frames_that_fill_the_offline_phase_fail_before_any_work(tmp_path, data_root):
+    cfg = compose(["profile=ci", *STEPS, "train.steps=4", "model.single_frames=0.9"])  # round(3.6) = all 4
+    with pytest.raises(ConfigError, match="4 steps on single frames do not fit in the first phase, offline"):
+        train(cfg, tmp_path / "run", data_root, quiet=True)
+    assert not (tmp_path / "run").exists()
 
 
 @pytest.mark.parametrize("mode", ["reset", "recurrent", "recurrent_noise"])

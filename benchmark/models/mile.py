@@ -63,8 +63,16 @@ class MileConfig:
     # read as background in the losses and metrics (benchmark.sensors.bev.camera_view). On at small
     # and paper; off at ci, whose records predate it (docs/deviations.md).
     mask_view: bool = late(False)
+    # The share of the offline steps that come first on single frames, as many a step as a step's windows
+    # hold (its compute unchanged), before the windows: a window's frames, 0.2 s apart, are nearly one
+    # scene, and the BEV learns from the scenes a step sees (docs/experiments.md, "Single frames first").
+    # The single-frame model (recurrent=false) trains on single frames throughout and ignores it.
+    single_frames: float = late(0.0)
 
     def __post_init__(self) -> None:
+        if not 0 <= self.single_frames < 1:
+            raise ConfigError(f"model.single_frames: the share of the offline steps on single frames, at least 0 and "
+                              f"below 1, got {self.single_frames}")
         if not (self.route_to_encoder or self.route_to_policy):
             raise ConfigError("model.route_to_encoder=false needs model.route_to_policy=true: the route must reach the policy")
         if self.encoder.feature_stride not in (4, 8):
@@ -180,6 +188,10 @@ class Mile(Trainable):
         decode = decode and (self.cfg.losses.segmentation > 0 or self.cfg.losses.centre > 0)
         out.update(self.heads(latent, route, decode=decode))
         return out
+
+    def single_frame_steps(self, steps: int) -> int:
+        """None for the single-frame model, which trains on single frames throughout."""
+        return round(self.cfg.single_frames * steps) if self.cfg.recurrent else 0
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
         cfg = self.cfg.losses

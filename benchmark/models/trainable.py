@@ -87,6 +87,11 @@ class Trainable(nn.Module, ABC):
         return [Phase(f"on_policy_{r}", ON_POLICY, steps + (r - 1) * n, steps + r * n, round=r)
                 for r in range(1, self.on_policy.rounds + 1)]
 
+    def single_frame_steps(self, steps: int) -> int:
+        """How many of the offline phase's `steps` come first on single frames (the loop draws
+        batch_size x sequence_length of them a step, in place of batch_size windows); none by default."""
+        return 0
+
     def set_progress(self, progress: float) -> None:
         """Nothing to switch by default."""
 

@@ -60,9 +60,10 @@ def check_config(cfg: DictConfig) -> None:
     typed(int, cfg.seed, "seed")
     tcfg = build(TrainConfig, cfg.train, "train")
     check_depth_data(cfg)
-    if tcfg.single_frame_steps and sequence_length(cfg) == 1:
-        raise ConfigError(f"train.single_frame_steps={tcfg.single_frame_steps}: {cfg.model.name} trains on single "
-                          "frames throughout (train.sequence_length=1 or a single-frame model); leave it 0")
+    single = getattr(model_config(cfg.model)[1], "single_frames", 0)
+    if single and cfg.model.get("recurrent", True) and sequence_length(cfg) == 1:
+        raise ConfigError(f"model.single_frames={single:g}: with train.sequence_length=1 every step is on single "
+                          "frames already; leave it 0")
     if profile_from(cfg).kernels == "portable" and tcfg.threads != 1:
         raise ConfigError(f"train.threads: portable kernels compute on one thread (a reduction split over more "
                           f"sums in another order), got {tcfg.threads}")
@@ -176,15 +177,15 @@ def stepping(phases: list[Phase]) -> list[Phase]:
     return [phase for phase in phases if phase.kind != REINFORCEMENT]
 
 
-def check_phases(phases: list[Phase], tcfg: TrainConfig) -> None:
+def check_phases(phases: list[Phase], tcfg: TrainConfig, single_frame_steps: int = 0) -> None:
     """OneCycleLR divides by its warm-up's length, pct_start x steps - 1 steps: a phase whose
-    warm-up is exactly one step cannot be scheduled."""
+    warm-up is exactly one step cannot be scheduled. The single frames first are the expert data's:
+    they must lie within a first, offline, phase."""
     scheduled = stepping(phases)
     first = scheduled[0]
-    if tcfg.single_frame_steps and (first.kind != OFFLINE or tcfg.single_frame_steps >= first.end):
-        raise ConfigError(f"train.single_frame_steps={tcfg.single_frame_steps}: the single frames come from the expert "
-                          f"data of the first phase, {first.name} ({first.steps} steps, {first.kind}); "
-                          "give fewer than its steps")
+    if single_frame_steps and (first.kind != OFFLINE or single_frame_steps >= first.end):
+        raise ConfigError(f"{single_frame_steps} steps on single frames do not fit in the first phase, {first.name} "
+                          f"({first.steps} steps, {first.kind}): lower model.single_frames")
     for k, phase in enumerate(scheduled):
         if float(tcfg.pct_start * phase.steps) - 1 == 0:
             raise ConfigError(f"train.steps={tcfg.steps}: training phase {k + 1} of {len(scheduled)} would have "
@@ -267,8 +268,8 @@ class Run:
                      "loss": self.last, "seconds": self.saved}, self.path)
 
     def items(self, data: SequenceDataset, pool: list[int]) -> list[dict[str, torch.Tensor]]:
-        """The current step's windows of `data`, or during train.single_frame_steps its single frames."""
-        if self.step < self.tcfg.single_frame_steps:
+        """The current step's windows of `data`, or during the model's single-frame steps its single frames."""
+        if self.step < self.model.single_frame_steps(self.tcfg.steps):
             frames, frame_pool, batch = self.single
             return [frames[i] for i in batch_indices(frame_pool, batch, self.step, self.seed)]
         return [data[i] for i in batch_indices(pool, self.tcfg.batch_size, self.step, self.seed)]
@@ -330,7 +331,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     seed_everything(int(cfg.seed))
     model = kernels.training_layout(profile.kernels, build_model(cfg.model, profile.sensors).to(device))
     phases = model.phases(tcfg.steps)
-    check_phases(phases, tcfg)  # before anything is written
+    check_phases(phases, tcfg, model.single_frame_steps(tcfg.steps))  # before anything is written
     on_policy = model.on_policy
     rounds = [phase for phase in phases if phase.kind == ON_POLICY]
     if rounds and make_driver is None:
@@ -367,7 +368,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     run = Run(model, tcfg, phases, out, device, precision, int(cfg.seed), quiet)
     start = run.phase  # where the run starts or resumes: its data loads before the log opens
     data, pool, on_policy_frames = training_data(start)
-    if run.step < tcfg.single_frame_steps:  # within the first, offline, phase (check_config)
+    if run.step < model.single_frame_steps(tcfg.steps):  # within the first, offline, phase (check_phases)
         frames = SequenceDataset(root, model.window(1), stride=1, fields=fields, shards=train_shards, view=model.view)
         run.single = (frames, list(range(len(frames))), tcfg.batch_size * T)
     run.open()
