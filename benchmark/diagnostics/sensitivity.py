@@ -153,7 +153,8 @@ def main(argv: list[str] | None = None) -> int:
           f"the model {copy['model']:.4f}")
     lift = lift_statistics(model, batch)
     if lift:
-        print(f"lifted features mean |.| {lift['lifted']:.4f}, route channels {lift['route']:.4f}; depth entropy "
+        route = f"{lift['route']:.4f}" if model.cfg.route_to_encoder else "zeroed (model.route_to_encoder=false)"
+        print(f"lifted features mean |.| {lift['lifted']:.4f}, route channels {route}; depth entropy "
               f"{lift['depth_entropy']:.2f} nats (uniform {lift['uniform']:.2f})")
     latent = latent_channel(model, batch)
     if latent:
