@@ -190,7 +190,7 @@ class Mile(Trainable):
         return out
 
     def single_frame_steps(self, steps: int) -> int:
-        """None for the single-frame model, which trains on single frames throughout."""
+        """0 for the single-frame model, which trains on single frames throughout."""
         return round(self.cfg.single_frames * steps) if self.cfg.recurrent else 0
 
     def losses(self, batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:

@@ -237,7 +237,9 @@ class Run:
         # seconds the run had trained at its checkpoint (a killed run's too): the log and result count the whole run
         self.saved = ckpt.get("seconds", 0.0) if ckpt else 0.0
         self.quiet = quiet
-        self.single: tuple[SequenceDataset, list[int], int] | None = None  # data, pool, frames a step (train())
+        # the model's first steps on single frames: their count, and their data, pool and frames a step (train())
+        self.single_steps = model.single_frame_steps(tcfg.steps)
+        self.single: tuple[SequenceDataset, list[int], int] | None = None
 
     def phase_at(self, step: int) -> Phase:
         """The phase whose steps `step` starts (the last once training is done)."""
@@ -269,7 +271,7 @@ class Run:
 
     def items(self, data: SequenceDataset, pool: list[int]) -> list[dict[str, torch.Tensor]]:
         """The current step's windows of `data`, or during the model's single-frame steps its single frames."""
-        if self.step < self.model.single_frame_steps(self.tcfg.steps):
+        if self.step < self.single_steps:
             frames, frame_pool, batch = self.single
             return [frames[i] for i in batch_indices(frame_pool, batch, self.step, self.seed)]
         return [data[i] for i in batch_indices(pool, self.tcfg.batch_size, self.step, self.seed)]
@@ -368,7 +370,7 @@ def train(cfg: DictConfig, out: Path, data_root: Path, quiet: bool = False,
     run = Run(model, tcfg, phases, out, device, precision, int(cfg.seed), quiet)
     start = run.phase  # where the run starts or resumes: its data loads before the log opens
     data, pool, on_policy_frames = training_data(start)
-    if run.step < model.single_frame_steps(tcfg.steps):  # within the first, offline, phase (check_phases)
+    if run.step < run.single_steps:  # within the first, offline, phase (check_phases)
         frames = SequenceDataset(root, model.window(1), stride=1, fields=fields, shards=train_shards, view=model.view)
         run.single = (frames, list(range(len(frames))), tcfg.batch_size * T)
     run.open()
