@@ -67,6 +67,25 @@ def test_start_weight_counts_the_frames_that_leave_a_stop():
     assert float(wider) == pytest.approx((5 * 0.4 + 5 * 0.3 + 0.2) / 11)
 
 
+def test_brake_weight_counts_the_frames_that_brake_while_moving():
+    """Frame 0 moves and its label brakes; frame 1 cruises; frame 2 stands and brakes (holding,
+    not braking to a stop): only frame 0 is weighted, and the start weight still counts frame 3."""
+    target = torch.tensor([[-0.4, 0.0], [0.3, 0.0], [-0.2, 0.0], [0.3, 0.0]])
+    speed = torch.tensor([4.0, 3.0, 0.0, 0.0])
+    action = torch.zeros(4, 2)
+    weighted = action_loss(action, target, speed, LossConfig(brake_weight=3.0))
+    assert float(weighted) == pytest.approx((3 * 0.4 + 0.3 + 0.2 + 0.3) / 6)
+    both = action_loss(action, target, speed, LossConfig(brake_weight=3.0, start_weight=5.0))
+    assert float(both) == pytest.approx((3 * 0.4 + 0.3 + 0.2 + 5 * 0.3) / 10)
+
+
+@pytest.mark.parametrize("field", ["start_weight", "brake_weight"])
+@pytest.mark.parametrize("value", [0.0, -1.0, float("nan")])
+def test_action_weights_refuse_what_is_not_a_weight(field: str, value: float):
+    with pytest.raises(ConfigError, match=f"model.losses.{field}"):
+        LossConfig(**{field: value})
+
+
 def test_sigma_and_observation_dropout_frequency():
     torch.manual_seed(0)
     rssm = Rssm(RssmConfig(hidden=16, state=8, action_embedding=4, observation_dropout=0.25), embedding=12)

@@ -33,6 +33,10 @@ class LossConfig:
     # previous action fits every other frame by staying stopped (docs/deviations.md).
     start_weight: float = late(1.0)
     start_speed: float = late(0.5)  # m/s: below it the ego counts as standing
+    # Off the paper (1 = off): the action loss of the frames where the ego moves and the label
+    # brakes times this; 3.9 % of small's expert frames, so an unweighted L1 fits the
+    # acceleration of the cruise and runs red lights (docs/deviations.md).
+    brake_weight: float = late(1.0)
     # Off the paper (0 = off): BEVDepth's depth supervision of lift-splat's depth head, the
     # cross-entropy of each feature pixel's depth distribution against the bin of the camera's
     # depth there (`depth_loss`), times this weight; needs the data set's depth field (data.depth).
@@ -40,19 +44,24 @@ class LossConfig:
     depth: float = late(0.0)
 
     def __post_init__(self) -> None:
+        for name in ("start_weight", "brake_weight"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"model.losses.{name}: a weight of the action loss, more than 0 (1 = off), got {value}")
         if not (math.isfinite(self.depth) and self.depth >= 0):
             raise ConfigError(f"model.losses.depth: the depth loss's weight, 0 (off) or more, got {self.depth}")
 
 
 def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
     """L1 per component, summed (throttle/brake and steering are two terms in the released code),
-    averaged over the frames with the leaving-a-stop frames weighted: action, target (N, 2) with
-    the acceleration first, speed (N,) m/s."""
+    averaged over the frames with the frames that leave a stop and those that brake weighted:
+    action, target (N, 2) with the acceleration first, speed (N,) m/s."""
     l1 = (action.float() - target).abs().sum(-1)  # (N,)
-    if cfg.start_weight == 1.0:
+    if cfg.start_weight == 1.0 and cfg.brake_weight == 1.0:
         return l1.mean()
-    starts = (speed < cfg.start_speed) & (target[:, 0] > 0)
-    weight = torch.where(starts, cfg.start_weight, 1.0)
+    standing = speed < cfg.start_speed
+    weight = torch.where(standing & (target[:, 0] > 0), cfg.start_weight, 1.0)
+    weight = torch.where(~standing & (target[:, 0] < 0), cfg.brake_weight, weight)
     return (l1 * weight).sum() / weight.sum()
 
 
