@@ -18,6 +18,7 @@ import torch
 from benchmark.config import ConfigError, compose
 from benchmark.evaluate.agents import MileAgent, load_checkpoint
 from benchmark.evaluate.closed_loop import drive_route, drive_routes
+from benchmark.models.losses import LossConfig
 from benchmark.sensors.bev import CLASSES
 from benchmark.train.loop import (CHECKPOINT, TrainingError, check_config, collate, resolve_precision, train,
                                   training_device)
@@ -269,9 +270,48 @@ def test_light_probe_reads_mile_s_latent_state_at_each_window_s_last_frame(unint
     readout = mile_readout(model, root, frames, T)
     assert list(readout["kept"]) == list(range(T - 1, len(frames)))  # a window needs T frames of its episode
     assert readout["latent"].shape == (len(frames) - T + 1, model.rssm.cfg.hidden + model.rssm.cfg.state)
-    assert np.allclose(readout["label"], shard["action"][T - 1:, 0])
+    assert np.allclose(readout["label"], shard["action"][T - 1:])
+    # the policy's own input, captured: the policy on it gives the acceleration read out
+    policy_in = torch.from_numpy(readout["policy_in"])
+    assert np.allclose(model.policy(policy_in)[:, 0].detach().numpy(), readout["acceleration"], atol=1e-5)
     assert np.allclose(readout["speed"], shard["speed"][T - 1:, 0])
     assert np.all(np.abs(readout["acceleration"]) <= 1)
+
+
+def test_policy_probe_refits_the_policy_on_the_run_s_frozen_state(uninterrupted, capsys):
+    from benchmark.diagnostics.policy_probe import main
+
+    assert main(["--checkpoint", str(uninterrupted), "--every", "1", "--steps", "20"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    counts = re.match(r"(\d+) training and (\d+) held-out windows of \d+ frames; held out: (\d+) brake while moving, "
+                      r"(\d+) cruise, (\d+) stand$", lines[0])
+    assert counts, lines[0]
+    train, held, *parts = map(int, counts.groups())
+    assert train > 0 and held == sum(parts)
+    assert [line[:28].strip() for line in lines[2:5]] == ["the run's own policy", "refit, the run's loss", "refit, brakes x5"]
+    for line in lines[2:5]:
+        for cell in re.findall(r"(\S+) ([+-][\d.]+)/([+-][\d.]+) +([\d.]+)", line[28:]):
+            l1, _, label, share = map(float, cell)
+            assert 0 <= l1 <= 2 and -1 <= label <= 1 and 0 <= share <= 1
+
+
+def test_policy_probe_refit_brakes_where_its_input_says_so():
+    """A refit policy weighted 5x learns a rare braking label that one input column carries, which
+    the unweighted L1 in as many steps does not reach (its gradient's sign is the cruise's)."""
+    from benchmark.diagnostics.policy_probe import fit_policy
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(2000, 8)).astype(np.float32)
+    brake = x[:, 0] > 1.5  # 7 % of the frames
+    target = np.stack([np.where(brake, -0.6, 0.3), np.zeros(len(x))], 1).astype(np.float32)
+    speed = np.full(len(x), 5.0, np.float32)
+    out = {}
+    for w in (1.0, 5.0):
+        policy = fit_policy(x, target, speed, LossConfig(brake_weight=w), 32, 600, 0)
+        with torch.no_grad():
+            out[w] = policy(torch.from_numpy(x))[:, 0].numpy()
+    assert (out[5.0][brake] < 0).mean() > 0.8 and (out[5.0][~brake] > 0).mean() > 0.9
+    assert out[5.0][brake].mean() < out[1.0][brake].mean() - 0.3
 
 
 def test_linear_probe_separates_what_a_line_separates():

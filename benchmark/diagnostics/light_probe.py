@@ -98,25 +98,32 @@ def camera_predictions(root: Path, train: list, val: list, steps: int, seed: int
 
 
 def mile_readout(model, root: Path, frames: list, T: int) -> dict[str, np.ndarray]:
-    """MILE over the window of T frames that ends at each frame: its latent [h, s] (N, L) and
-    acceleration output there, with the expert's label and the speed. Frames with fewer than T
-    before them in their episode are dropped (key "kept": their indices in `frames`)."""
+    """MILE over the window of T frames that ends at each frame: its latent [h, s] (N, L), its
+    policy's input there (N, P: [h, s] or its squeeze, and the route feature where the policy
+    reads it) and acceleration output, with the expert's label (N, 2) and the speed. Frames with
+    fewer than T before them in their episode are dropped (key "kept": their indices in `frames`)."""
     fields = ("image", "route_map", "speed", "executed", "action")
     shards = {name: load_shard(root / name, fields) for name in dict.fromkeys(f[0] for f in frames)}
     kept = [k for k, (_, i, *_) in enumerate(frames) if i >= T - 1]
-    out: dict[str, list] = {"latent": [], "acceleration": [], "label": [], "speed": []}
-    for start in range(0, len(kept), 64):
-        windows = [shards[frames[k][0]] for k in kept[start:start + 64]]
-        ends = [frames[k][1] + 1 for k in kept[start:start + 64]]
-        batch = {f: torch.from_numpy(np.stack([w[f][e - T:e] for w, e in zip(windows, ends)])) for f in fields}
-        batch["image"] = batch["image"].permute(0, 1, 4, 2, 3)  # (B, T, H, W, 3) -> (B, T, 3, H, W)
-        with torch.no_grad():
-            result = model(batch, decode=False)
-        B = len(ends)
-        out["latent"].append(result["latent"].float().view(B, T, -1)[:, -1])
-        out["acceleration"].append(result["action"].float().view(B, T, 2)[:, -1, 0])
-        out["label"].append(batch["action"][:, -1, 0].float())
-        out["speed"].append(batch["speed"][:, -1, 0].float())
+    out: dict[str, list] = {"latent": [], "policy_in": [], "acceleration": [], "label": [], "speed": []}
+    seen: list[torch.Tensor] = []
+    hook = model.policy.register_forward_pre_hook(lambda _, args: seen.append(args[0]))
+    try:
+        for start in range(0, len(kept), 64):
+            windows = [shards[frames[k][0]] for k in kept[start:start + 64]]
+            ends = [frames[k][1] + 1 for k in kept[start:start + 64]]
+            batch = {f: torch.from_numpy(np.stack([w[f][e - T:e] for w, e in zip(windows, ends)])) for f in fields}
+            batch["image"] = batch["image"].permute(0, 1, 4, 2, 3)  # (B, T, H, W, 3) -> (B, T, 3, H, W)
+            with torch.no_grad():
+                result = model(batch, decode=False)
+            B = len(ends)
+            out["latent"].append(result["latent"].float().view(B, T, -1)[:, -1])
+            out["policy_in"].append(seen.pop().float().view(B, T, -1)[:, -1])
+            out["acceleration"].append(result["action"].float().view(B, T, 2)[:, -1, 0])
+            out["label"].append(batch["action"][:, -1].float())
+            out["speed"].append(batch["speed"][:, -1, 0].float())
+    finally:
+        hook.remove()
     return {"kept": np.array(kept), **{k: torch.cat(v).numpy() for k, v in out.items()}}
 
 
@@ -156,7 +163,7 @@ def print_policy(readout: dict[str, np.ndarray], red: np.ndarray, metres: np.nda
             m = (red == is_red) & (metres < 12) & ((readout["speed"] < standing_below) == standing)
             if m.any():
                 print(f"  {colour:10s} {motion:8s} {readout['acceleration'][m].mean():+.3f} / "
-                      f"{readout['label'][m].mean():+.3f} ({m.sum()})")
+                      f"{readout['label'][m, 0].mean():+.3f} ({m.sum()})")
 
 
 def main(argv: list[str]) -> int:
