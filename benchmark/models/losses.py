@@ -34,8 +34,8 @@ class LossConfig:
     start_weight: float = late(1.0)
     start_speed: float = late(0.5)  # m/s: below it the ego counts as standing
     # Off the paper (1 = off): the action loss of the frames where the ego moves and the label
-    # brakes times this; 3.9 % of small's expert frames, so an unweighted L1 fits the
-    # acceleration of the cruise and runs red lights (docs/deviations.md).
+    # brakes times this; 3.9 % of small's expert frames, so an unweighted L1 fits the cruise's
+    # acceleration there (docs/experiments.md, "Where the expert brakes, what MILE small's policy does").
     brake_weight: float = late(1.0)
     # Off the paper (0 = off): BEVDepth's depth supervision of lift-splat's depth head, the
     # cross-entropy of each feature pixel's depth distribution against the bin of the camera's
