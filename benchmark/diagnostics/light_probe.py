@@ -97,6 +97,15 @@ def camera_predictions(root: Path, train: list, val: list, steps: int, seed: int
         return np.concatenate([probe(val_images[k:k + 64]).argmax(1).numpy() for k in range(0, len(val), 64)])
 
 
+def load_mile_run(checkpoint: str):
+    """(model, profile, train config, data root) of a run folder of a MILE with a latent state; a
+    CheckpointError that says why not."""
+    model, profile, cfg = load_checkpoint(checkpoint)
+    if getattr(model, "rssm", None) is None:
+        raise CheckpointError(f"{checkpoint} is a {cfg.model.name} run without MILE's latent state")
+    return model, profile, cfg, collect(profile.data, Path(cfg.data_root), quiet=True)
+
+
 def mile_readout(model, root: Path, frames: list, T: int) -> dict[str, np.ndarray]:
     """MILE over the window of T frames that ends at each frame: its latent [h, s] (N, L), its
     policy's input there (N, P: [h, s] or its squeeze, and the route feature where the policy
@@ -178,14 +187,10 @@ def main(argv: list[str]) -> int:
     model = None
     if args.checkpoint:
         try:
-            model, profile, cfg = load_checkpoint(args.checkpoint)
+            model, profile, cfg, root = load_mile_run(args.checkpoint)
         except CheckpointError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2
-        if getattr(model, "rssm", None) is None:
-            print(f"error: {args.checkpoint} is a {cfg.model.name} run without MILE's latent state", file=sys.stderr)
-            return 2
-        root = collect(profile.data, Path(cfg.data_root), quiet=True)
     else:
         profile = get_profile(args.profile)
         root = collect(profile.data, Path(args.cache) / "data", quiet=True)

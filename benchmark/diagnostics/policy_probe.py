@@ -27,10 +27,9 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch starts its t
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-from benchmark.data.collection import collect  # noqa: E402
 from benchmark.data.dataset import load_shard  # noqa: E402
-from benchmark.diagnostics.light_probe import mile_readout  # noqa: E402
-from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
+from benchmark.diagnostics.light_probe import load_mile_run, mile_readout  # noqa: E402
+from benchmark.evaluate.agents import CheckpointError  # noqa: E402
 from benchmark.models.losses import LossConfig, action_loss  # noqa: E402
 from benchmark.models.policy import Policy  # noqa: E402
 from benchmark.train.loop import sequence_length, split_shards  # noqa: E402
@@ -87,14 +86,10 @@ def main(argv: list[str]) -> int:
         return 2
     torch.set_num_threads(1)
     try:
-        model, profile, cfg = load_checkpoint(args.checkpoint)
+        model, _, cfg, root = load_mile_run(args.checkpoint)
     except CheckpointError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    if getattr(model, "rssm", None) is None:
-        print(f"error: {args.checkpoint} is a {cfg.model.name} run without MILE's latent state", file=sys.stderr)
-        return 2
-    root = collect(profile.data, Path(cfg.data_root), quiet=True)
     train_shards, val_shards = split_shards(root)
     T = sequence_length(cfg)
     fit = mile_readout(model, root, frames_of(root, train_shards, args.every), T)
