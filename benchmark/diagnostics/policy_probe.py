@@ -30,7 +30,7 @@ import torch  # noqa: E402
 from benchmark.data.dataset import load_shard  # noqa: E402
 from benchmark.diagnostics.light_probe import load_mile_run, mile_readout  # noqa: E402
 from benchmark.evaluate.agents import CheckpointError  # noqa: E402
-from benchmark.models.losses import LossConfig, action_loss  # noqa: E402
+from benchmark.models.losses import LossConfig, action_loss, weighted_frames  # noqa: E402
 from benchmark.models.policy import Policy  # noqa: E402
 from benchmark.train.loop import sequence_length, split_shards  # noqa: E402
 
@@ -59,9 +59,11 @@ def fit_policy(x: np.ndarray, target: np.ndarray, speed: np.ndarray, losses: Los
 
 
 def groups(label: np.ndarray, speed: np.ndarray, start_speed: float) -> dict[str, np.ndarray]:
-    """Masks of the frames that brake while moving, that cruise (move, label not braking), that stand."""
+    """Masks of the frames that brake while moving (those the brake weight weights), that cruise
+    (move, label not braking), that stand."""
     standing = speed < start_speed
-    return {"brake": ~standing & (label < 0), "cruise": ~standing & (label >= 0), "stand": standing}
+    _, brakes = weighted_frames(label, speed, start_speed)
+    return {"brake": brakes, "cruise": ~standing & ~brakes, "stand": standing}
 
 
 def row(name: str, acceleration: np.ndarray, label: np.ndarray, masks: dict[str, np.ndarray]) -> str:
@@ -101,13 +103,14 @@ def main(argv: list[str]) -> int:
           f"{n['brake']} brake while moving, {n['cruise']} cruise, {n['stand']} stand")
     print(f"{'acceleration, held out':28s} " + "   ".join(f"{g + ': L1 mean/label <0':>22s}" for g in masks))
     print(row("the run's own policy", test["acceleration"], test["label"][:, 0], masks))
-    width = model.cfg.policy_width
+    refits: dict[float, np.ndarray] = {}  # brake weight -> held-out acceleration (a run weighted as asked fits once)
     for name, weight in (("refit, the run's loss", losses.brake_weight), (f"refit, brakes x{args.brake_weight:g}", args.brake_weight)):
-        policy = fit_policy(fit["policy_in"], fit["label"], fit["speed"], replace(losses, brake_weight=weight), width,
-                            args.steps, args.seed)
-        with torch.no_grad():
-            acceleration = policy(torch.from_numpy(test["policy_in"]))[:, 0].numpy()
-        print(row(name, acceleration, test["label"][:, 0], masks))
+        if weight not in refits:
+            policy = fit_policy(fit["policy_in"], fit["label"], fit["speed"], replace(losses, brake_weight=weight),
+                                model.cfg.policy_width, args.steps, args.seed)
+            with torch.no_grad():
+                refits[weight] = policy(torch.from_numpy(test["policy_in"]))[:, 0].numpy()
+        print(row(name, refits[weight], test["label"][:, 0], masks))
     return 0
 
 

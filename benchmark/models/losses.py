@@ -52,6 +52,13 @@ class LossConfig:
             raise ConfigError(f"model.losses.depth: the depth loss's weight, 0 (off) or more, got {self.depth}")
 
 
+def weighted_frames(acceleration, speed, start_speed: float):
+    """Masks of the frames that leave a stop (standing under `start_speed`, the label accelerating)
+    and of those that brake while moving (the label braking): of tensors or of arrays alike."""
+    standing = speed < start_speed
+    return standing & (acceleration > 0), ~standing & (acceleration < 0)
+
+
 def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor, cfg: LossConfig) -> torch.Tensor:
     """L1 per component, summed (throttle/brake and steering are two terms in the released code),
     averaged over the frames with the frames that leave a stop and those that brake weighted:
@@ -59,9 +66,9 @@ def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor,
     l1 = (action.float() - target).abs().sum(-1)  # (N,)
     if cfg.start_weight == 1.0 and cfg.brake_weight == 1.0:
         return l1.mean()
-    standing = speed < cfg.start_speed
-    weight = torch.where(standing & (target[:, 0] > 0), cfg.start_weight, 1.0)
-    weight = torch.where(~standing & (target[:, 0] < 0), cfg.brake_weight, weight)
+    starts, brakes = weighted_frames(target[:, 0], speed, cfg.start_speed)
+    weight = torch.where(starts, cfg.start_weight, 1.0)
+    weight = torch.where(brakes, cfg.brake_weight, weight)
     return (l1 * weight).sum() / weight.sum()
 
 
