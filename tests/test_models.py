@@ -8,10 +8,12 @@ from torch.distributions import Normal, kl_divergence
 from benchmark.config import ConfigError, compose
 from benchmark.data.dataset import synthetic_batch
 from benchmark.models.lift_splat import LiftConfig, LiftSplat, splat_reference
-from benchmark.models.losses import LossConfig, action_loss, gaussian_kl, kl_balancing
+from benchmark.models.losses import (GREEN_AHEAD, NO_LIGHT, RED_AHEAD, LossConfig, action_loss, gaussian_kl,
+                                     kl_balancing, light_state)
 from benchmark.models.registry import build_model
 from benchmark.models.rssm import Gaussian, Rssm, RssmConfig
 from benchmark.profiles import profile_from
+from benchmark.sensors.bev import GREEN_LIGHT, RED_LIGHT, ROAD, YELLOW_LIGHT, BevConfig, light_strip
 from benchmark.sensors.camera import CameraConfig, extrinsics, intrinsics
 from benchmark.train.loop import autocast
 
@@ -84,6 +86,39 @@ def test_brake_weight_counts_the_frames_that_brake_while_moving():
 def test_action_weights_refuse_what_is_not_a_weight(field: str, value: float):
     with pytest.raises(ConfigError, match=f"model.losses.{field}"):
         LossConfig(**{field: value})
+
+
+def test_the_own_light_is_the_nearest_light_of_the_lane_ahead():
+    """Small's grid (48 x 48 at 0.8 m, 6.4 m behind): row r lies 32 - 0.8 (r + 0.5) m ahead, the lane's
+    columns are 21-26. A green light far ahead behind a red one near reads red; a light beside the
+    lane or behind the ego is no light of its own."""
+    metres = torch.from_numpy(light_strip(BevConfig(size=48, resolution=0.8)))
+    assert torch.isfinite(metres[:, 21:27]).any(0).all() and not torch.isfinite(metres[:, :20]).any()
+    bev = torch.full((5, 48, 48), ROAD)
+    bev[0, 5, 23], bev[0, 30, 24] = GREEN_LIGHT, RED_LIGHT  # green 27.6 m ahead, red 7.6 m
+    bev[1, 5, 23] = GREEN_LIGHT
+    bev[2, 30, 22] = YELLOW_LIGHT
+    bev[3, 30, 10] = RED_LIGHT  # 14 m to the left
+    bev[4, 45, 24] = RED_LIGHT  # behind the ego
+    assert light_state(bev, metres).tolist() == [RED_AHEAD, GREEN_AHEAD, RED_AHEAD, NO_LIGHT, NO_LIGHT]
+
+
+def test_the_light_head_learns_the_own_light_and_is_off_by_default():
+    cfg = compose(["profile=ci", "model.losses.light=1.0"])
+    profile = profile_from(cfg)
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile.sensors)
+    batch = fake_batch(profile)
+    batch["bev"][..., :, :] = ROAD
+    batch["bev"][0, :, 2, profile.sensors.bev.size // 2] = RED_LIGHT  # the lane ahead of window 0, every frame
+    losses = model.losses(batch)
+    assert float(losses["light"].detach()) > 0 and "light" in model(batch)
+    losses["total"].backward()
+    assert model.light_head.weight.grad.abs().sum() > 0
+    off = build_model(compose(["profile=ci"]).model, profile.sensors)
+    assert off.light_head is None and "light" not in off.losses(fake_batch(profile))
+    with pytest.raises(ConfigError, match="model.losses.light"):
+        LossConfig(light=-1.0)
 
 
 def test_sigma_and_observation_dropout_frequency():

@@ -278,6 +278,22 @@ def test_light_probe_reads_mile_s_latent_state_at_each_window_s_last_frame(unint
     assert np.all(np.abs(readout["acceleration"]) <= 1)
 
 
+def test_light_probe_reads_the_light_head_where_the_model_has_one(uninterrupted, data_root):
+    from benchmark.config import compose
+    from benchmark.diagnostics.light_probe import mile_readout
+    from benchmark.models.registry import build_model
+    from benchmark.profiles import profile_from
+
+    cfg = compose(["profile=ci", "model.losses.light=1.0"])
+    torch.manual_seed(0)
+    model = build_model(cfg.model, profile_from(cfg).sensors).eval()
+    root = next(p.parent for p in data_root.rglob("manifest.json"))
+    name = json.loads((root / "manifest.json").read_text())["shards"][0]
+    readout = mile_readout(model, root, [(name, i, 0, 5.0) for i in range(2, 6)], 3)
+    head = model.light_head(torch.from_numpy(readout["latent"]))  # the ci latent is the policy's style
+    assert readout["light"].shape == (4, 3) and np.allclose(head.detach().numpy(), readout["light"], atol=1e-5)
+
+
 def test_policy_probe_refits_the_policy_on_the_run_s_frozen_state(uninterrupted, capsys):
     from benchmark.diagnostics.policy_probe import main
 

@@ -10,7 +10,8 @@ area, beside the share of red there (the accuracy of always answering red).
 With `--checkpoint`, the same frames are read by the run's MILE instead (each at the end of a
 window of its T frames): a logistic regression on its latent state [h, s] is fitted to the
 training frames and scored on the held-out ones, and the policy's mean acceleration at red and at
-green, standing and moving, is printed beside the expert's label. A model that stands at a green
+green, standing and moving, is printed beside the expert's label; a run with a light head
+(`model.losses.light`) has that head's accuracy on the same frames printed too. A model that stands at a green
 light either lost the colour on the way to [h, s] (low accuracy) or does not act on it.
 """
 
@@ -32,22 +33,21 @@ from benchmark.data.dataset import load_shard  # noqa: E402
 from benchmark.evaluate.agents import CheckpointError, load_checkpoint  # noqa: E402
 from benchmark.models.baselines.common import normalise  # noqa: E402
 from benchmark.models.blocks import ResNet  # noqa: E402
+from benchmark.models.losses import GREEN_AHEAD, RED_AHEAD  # noqa: E402
 from benchmark.profiles import get_profile  # noqa: E402
-from benchmark.sensors.bev import GREEN_LIGHT, RED_LIGHT, YELLOW_LIGHT  # noqa: E402
-from benchmark.sensors.frames import grid_centres  # noqa: E402
+from benchmark.sensors.bev import GREEN_LIGHT, RED_LIGHT, YELLOW_LIGHT, light_strip  # noqa: E402
 from benchmark.train.loop import sequence_length, split_shards  # noqa: E402
 from benchmark.cli import add_profile  # noqa: E402
 
-STRIP = (1.0, 32.0, 2.4)  # metres ahead (from, to) and to either side: the ego's lane
 BINS = ((0, 6), (6, 12), (12, 20), (20, 32))
 
 
 def light_frames(root: Path, shards: list[str], bev) -> list[tuple[str, int, int, float]]:
     """(shard, frame, 1 if red or yellow else 0, metres to the light's area) of every frame with
-    exactly one colour of light in the strip ahead."""
-    g = grid_centres(bev.size, bev.resolution, bev.behind)
-    strip = (g[..., 0] > STRIP[0]) & (g[..., 0] < STRIP[1]) & (np.abs(g[..., 1]) < STRIP[2])
-    ahead = g[..., 0][strip]
+    exactly one colour of light in the strip ahead (benchmark.sensors.bev.LIGHT_STRIP)."""
+    metres = light_strip(bev)
+    strip = np.isfinite(metres)
+    ahead = metres[strip]
     out = []
     for name in shards:
         for i, labels in enumerate(load_shard(root / name, ("bev",))["bev"]):
@@ -131,6 +131,8 @@ def mile_readout(model, root: Path, frames: list, T: int) -> dict[str, np.ndarra
             out["acceleration"].append(result["action"].float().view(B, T, 2)[:, -1, 0])
             out["label"].append(batch["action"][:, -1].float())
             out["speed"].append(batch["speed"][:, -1, 0].float())
+            if "light" in result:
+                out.setdefault("light", []).append(result["light"].float().view(B, T, 3)[:, -1])
     finally:
         hook.remove()
     return {"kept": np.array(kept), **{k: torch.cat(v).numpy() for k, v in out.items()}}
@@ -213,6 +215,9 @@ def main(argv: list[str]) -> int:
         print(f"MILE's latent state [h, s] at the end of windows of {T} frames, a linear probe:")
     label, metres = np.array([f[2] for f in val]), np.array([f[3] for f in val])
     print_accuracy(pred, label, metres)
+    if model is not None and "light" in test:
+        print("MILE's own light head, red or yellow against green:")
+        print_accuracy((test["light"][:, RED_AHEAD] > test["light"][:, GREEN_AHEAD]).astype(int), label, metres)
     if model is not None:
         print_policy(test, label, metres, model.cfg.losses.start_speed)
     return 0

@@ -1,6 +1,7 @@
 """MILE's losses: action L1, top-k class-weighted cross-entropy on BEV segmentation per scale,
 instance centre (MSE) and offset (L1), the balanced KL between posterior and prior, and (off the
-paper, optional) the cross-entropy of lift-splat's depth head against the camera's depth."""
+paper, optional) the cross-entropy of lift-splat's depth head against the camera's depth and that
+of a head for the ego's own light."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ import torch.nn.functional as F
 
 from benchmark.models.decoder import SCALES
 from benchmark.models.rssm import Gaussian
+from benchmark.sensors.bev import GREEN_LIGHT, RED_LIGHT, YELLOW_LIGHT
 from benchmark.typed import ConfigError, late
 
 
@@ -42,14 +44,22 @@ class LossConfig:
     # depth there (`depth_loss`), times this weight; needs the data set's depth field (data.depth).
     # On 24k frames the head stays near uniform without it (docs/experiments.md).
     depth: float = late(0.0)
+    # Off the paper (0 = off): as InterFuser's traffic-light head, a linear head on the latent state
+    # classifies the ego's own light (none, red or yellow, green: `light_state`, from the BEV labels),
+    # its cross-entropy times this weight; the BEV's light classes are a few cells of thousands, and a
+    # linear probe on MILE small's latent tells red from green at 0.70 within 6 m of the line, where
+    # the camera alone tells them at 0.99 (docs/experiments.md, "The braking frames weighted 5x, seed 0").
+    light: float = late(0.0)
 
     def __post_init__(self) -> None:
         for name in ("start_weight", "brake_weight"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"model.losses.{name}: a weight of the action loss, more than 0 (1 = off), got {value}")
-        if not (math.isfinite(self.depth) and self.depth >= 0):
-            raise ConfigError(f"model.losses.depth: the depth loss's weight, 0 (off) or more, got {self.depth}")
+        for name in ("depth", "light"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ConfigError(f"model.losses.{name}: the {name} loss's weight, 0 (off) or more, got {value}")
 
 
 def weighted_frames(acceleration, speed, start_speed: float):
@@ -70,6 +80,20 @@ def action_loss(action: torch.Tensor, target: torch.Tensor, speed: torch.Tensor,
     weight = torch.where(starts, cfg.start_weight, 1.0)
     weight = torch.where(brakes, cfg.brake_weight, weight)
     return (l1 * weight).sum() / weight.sum()
+
+
+NO_LIGHT, RED_AHEAD, GREEN_AHEAD = 0, 1, 2
+
+
+def light_state(bev: torch.Tensor, metres: torch.Tensor) -> torch.Tensor:
+    """The ego's own light from BEV labels (N, S, S): the colour of the nearest light cell of the
+    strip ahead, whose cells' metres ahead `metres` (S, S) gives (infinite outside it:
+    benchmark.sensors.bev.light_strip), as NO_LIGHT, RED_AHEAD (red or yellow) or GREEN_AHEAD (N,)."""
+    lit = (bev == GREEN_LIGHT) | (bev == YELLOW_LIGHT) | (bev == RED_LIGHT)
+    near, cell = torch.where(lit, metres, torch.inf).flatten(1).min(1)
+    colour = bev.flatten(1).gather(1, cell[:, None])[:, 0]
+    state = torch.where(colour == GREEN_LIGHT, GREEN_AHEAD, RED_AHEAD)
+    return torch.where(torch.isfinite(near), state, NO_LIGHT)
 
 
 def at_feature_stride(target: torch.Tensor, shape: tuple[int, int]) -> torch.Tensor:

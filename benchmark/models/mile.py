@@ -8,9 +8,10 @@ segmentation), `rssm.spatial` (C x H x W latent states with a convolutional GRU)
 speed m_t (a probe of inertia: a car that reads its own speed learns that standing still goes on),
 `route_to_encoder` = False keeps the route out of the latent (the policy reads r_t), so that
 the BEV decoder can only draw the scene from the camera, `losses.start_weight` weights the
-action loss of the frames that leave a stop, and `losses.depth` supervises lift-splat's depth head
-with the camera's depth (off in every profile; it reads the data set's depth field,
-`+data.depth=true`); the paper has none of these. The small profile
+action loss of the frames that leave a stop (`losses.brake_weight` those that brake while moving),
+`losses.depth` supervises lift-splat's depth head with the camera's depth (it reads the data
+set's depth field, `+data.depth=true`), and `losses.light` adds a head for the ego's own light
+on the latent state; the paper has none of these. The small profile
 trains with four on-policy rounds (their braking labels at standstill held: `on_policy.standstill_hold`)
 and `start_weight` 5 (benchmark/conf/sizes/small/mile.yaml):
 without them MILE small runs red lights.
@@ -33,7 +34,7 @@ from benchmark.data.dataset import DEPTH, FIELDS
 from benchmark.models.decoder import DecoderConfig, StyleDecoder
 from benchmark.models.encoder import EncoderConfig, ObservationEncoder
 from benchmark.models.lift_splat import LiftConfig, depth_bin
-from benchmark.models.losses import LossConfig, action_loss, bev_losses, depth_loss, kl_balancing
+from benchmark.models.losses import LossConfig, action_loss, bev_losses, depth_loss, kl_balancing, light_state
 from benchmark.models.on_policy import OnPolicyConfig
 from benchmark.models.policy import Policy
 from benchmark.models.rssm import Rssm, RssmConfig
@@ -83,9 +84,11 @@ class MileConfig:
 
 class Mile(Trainable):
     def __init__(self, cfg: MileConfig, K: np.ndarray, M: np.ndarray, image_shape: tuple[int, int],
-                 bev_size: int, route_size: int, view: np.ndarray | None = None) -> None:
+                 bev_size: int, route_size: int, view: np.ndarray | None = None,
+                 light_strip: np.ndarray | None = None) -> None:
         """`view`: the (bev_size, bev_size) cells the camera sees, whose labels it learns where
-        `cfg.mask_view` (benchmark.sensors.bev.camera_view)."""
+        `cfg.mask_view` (benchmark.sensors.bev.camera_view); `light_strip`: the metres ahead of the
+        cells where a light is the ego's own, read where `cfg.losses.light` (benchmark.sensors.bev.light_strip)."""
         super().__init__()
         self.cfg, self.on_policy = cfg, cfg.on_policy
         if cfg.mask_view:
@@ -118,6 +121,12 @@ class Mile(Trainable):
         self.bev_decoder = StyleDecoder(cfg.decoder, style, (bev_size, bev_size), heads,
                                         spatial=(latent, spatial[1]) if spatial else None)
         self.image_decoder = StyleDecoder(cfg.decoder, style, image_shape, {"image": 3}) if cfg.losses.image > 0 else None
+        self.light_head = None
+        if cfg.losses.light > 0:
+            if light_strip is None:
+                raise ValueError("model.losses.light needs the BEV grid's strip ahead of the ego")
+            self.light_head = nn.Linear(style, 3)
+            self.register_buffer("light_strip", torch.from_numpy(light_strip), persistent=False)
         self.register_buffer("mean", torch.tensor(IMAGE_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGE_STD).view(1, 3, 1, 1), persistent=False)
 
@@ -148,10 +157,12 @@ class Mile(Trainable):
 
     def heads(self, latent: torch.Tensor, route: torch.Tensor, decode: bool = True) -> dict:
         """latent (N, L) or (N, 2C, h, w), route feature (N, Cr) -> action (N, 2) and, if
-        `decode`, BEV outputs."""
+        `decode`, BEV outputs; with the light head, its logits (N, 3)."""
         style = latent if self.squeeze is None else self.squeeze(latent)
         policy_in = torch.cat([style, route.to(style.dtype)], dim=-1) if self.cfg.route_to_policy else style
         out = {"action": self.policy(policy_in)}
+        if self.light_head is not None:
+            out["light"] = self.light_head(style)
         if decode:
             out["bev"] = self.bev_decoder(style, None if self.squeeze is None else latent)
             if self.image_decoder is not None:
@@ -209,7 +220,10 @@ class Mile(Trainable):
             losses["image"] = (out["image"].float() - image).abs().mean()
         if "depth" in out:
             losses["depth"] = depth_loss(out["depth"], depth_bin(self.cfg.lift, batch[DEPTH].flatten(0, 1)))
+        if "light" in out:
+            state = light_state(batch["bev"].flatten(0, 1).long(), self.light_strip)
+            losses["light"] = torch.nn.functional.cross_entropy(out["light"].float(), state)
         weights = {"action": cfg.action, "segmentation": cfg.segmentation, "centre": cfg.centre,
-                   "offset": cfg.offset, "kl": cfg.kl, "image": cfg.image, "depth": cfg.depth}
+                   "offset": cfg.offset, "kl": cfg.kl, "image": cfg.image, "depth": cfg.depth, "light": cfg.light}
         losses["total"] = sum(weights[k] * v for k, v in losses.items())
         return losses

@@ -14,7 +14,7 @@ from omegaconf import DictConfig, OmegaConf
 from torch import nn
 
 from benchmark.models.trainable import Trainable
-from benchmark.sensors.bev import camera_view
+from benchmark.sensors.bev import camera_view, light_strip
 from benchmark.sensors.camera import extrinsics, intrinsics
 from benchmark.sensors.suite import SensorConfig
 from benchmark.typed import ConfigError, build
@@ -37,7 +37,9 @@ def _mile(cfg: Any, sensors: SensorConfig) -> nn.Module:
 
     camera = sensors.camera
     view = camera_view(sensors.bev, camera) if cfg.mask_view else None
-    return Mile(cfg, intrinsics(camera), extrinsics(camera), camera.shape, sensors.bev.size, sensors.route.size, view)
+    strip = light_strip(sensors.bev) if cfg.losses.light > 0 else None
+    return Mile(cfg, intrinsics(camera), extrinsics(camera), camera.shape, sensors.bev.size, sensors.route.size, view,
+                strip)
 
 
 # The published agents of Table 1 (benchmark/models/baselines/<name>.py): each module has a

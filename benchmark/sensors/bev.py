@@ -25,6 +25,9 @@ LIGHT_CLASS = {GREEN: GREEN_LIGHT, YELLOW: YELLOW_LIGHT, RED: RED_LIGHT}
 PALETTE = np.array([[255, 255, 255], [150, 150, 150], [80, 80, 80], [40, 90, 220], [0, 200, 220],
                     [30, 180, 40], [240, 200, 0], [220, 30, 30]], np.uint8)
 PEDESTRIAN_SIZE = 0.7  # m: drawn footprint, bigger than the body so small grids keep it
+# Where a light's stop-line area is the ego's own light: metres ahead (from, to) and to either side,
+# the ego's lane (read by the light probe and MILE's light head).
+LIGHT_STRIP = (1.0, 32.0, 2.4)
 
 
 @dataclass(frozen=True)
@@ -150,6 +153,14 @@ def camera_view(cfg: BevConfig, camera: CameraConfig) -> np.ndarray:
     K = intrinsics(camera)
     u = K[0, 0] * right / np.where(ahead, forward, 1.0) + K[0, 2]
     return ahead & (u >= 0) & (u < camera.shape[1])
+
+
+def light_strip(cfg: BevConfig) -> np.ndarray:
+    """(S, S) metres ahead of each cell of the grid within LIGHT_STRIP, infinite outside it."""
+    g = grid_centres(cfg.size, cfg.resolution, cfg.behind)
+    near, far, side = LIGHT_STRIP
+    inside = (g[..., 0] > near) & (g[..., 0] < far) & (np.abs(g[..., 1]) < side)
+    return np.where(inside, g[..., 0], np.inf).astype(np.float32)
 
 
 def colourise(labels: np.ndarray) -> np.ndarray:
