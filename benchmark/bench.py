@@ -12,7 +12,11 @@ python -m benchmark.bench collect --checkpoint RUN_DIR [--episodes 8] [--frames 
     driving one episode at a time each and N at once (default: the run's on_policy.batch).
 python -m benchmark.bench train --profile small [--steps 20] [--precision fp32,bf16] [--kernels native|portable]
     training iterations/s and samples/s (frames) of MILE on the profile's batch shapes, in each
-    precision (alternated in one run), and the precision train.precision=auto picks here.
+    precision (alternated in one run), and the precision train.precision=auto picks here;
+    [--threads N] in place of the profile's train.threads.
+python -m benchmark.bench train --side-by-side --profile small [--steps 60]
+    one training per core at once, one thread each (how the runner trains), against one training
+    with a thread per core before and after: the wall time of as many models, at once / in turn.
 python -m benchmark.bench train --breakdown --profile small [--model mile|cilrs|...] [--steps 6]
     per iteration: forward and backward ms and GFLOP of each part of the model, the losses and
     glue, the optimiser step and data loading; the FLOP rate achieved against a large matmul's.
@@ -43,6 +47,7 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import argparse  # noqa: E402
 import importlib  # noqa: E402
 import json  # noqa: E402
+import sys  # noqa: E402
 import time  # noqa: E402
 import warnings  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -202,9 +207,12 @@ def bench_collect(profile_name: str, episodes: int, frames: int, checkpoint: str
     print(f"  speed-up: {last / first:.2f}x")
 
 
-def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_name: str | None) -> None:
+def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_name: str | None,
+                threads: int | None = None) -> None:
     """Each precision on its own copy of the model (same initial weights), alternated in rounds in
-    one process so that a change of load reaches all of them alike."""
+    one process so that a change of load reaches all of them alike; `threads` in place of the
+    profile's (two 1-thread benches at once against one 2-thread bench: what the runner's
+    trainings side by side gain on the machine)."""
     import copy
 
     import torch
@@ -212,9 +220,9 @@ def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_na
     from benchmark.data.dataset import synthetic_batch
     from benchmark.train.loop import autocast, optimizer_for, resolve_precision
 
-    cfg, profile, tcfg, base = _training_setup(profile_name, "mile", kernels_name)
+    cfg, profile, tcfg, base = _training_setup(profile_name, "mile", kernels_name, threads)
     B, T = tcfg.batch_size, tcfg.sequence_length
-    batch = synthetic_batch(profile.sensors, B, T)
+    batch = synthetic_batch(profile.sensors, B, T, fields=base.fields)
     h, w = profile.sensors.camera.shape
     b = profile.sensors.bev.size
     runs = {p: (m := copy.deepcopy(base), optimizer_for(m, tcfg)) for p in precisions}
@@ -246,9 +254,45 @@ def bench_train(profile_name: str, steps: int, precisions: list[str], kernels_na
           f"the profile trains in {resolve_precision(tcfg.precision, torch.device('cpu'))} (train.precision={tcfg.precision})")
 
 
-def _training_setup(profile_name: str, model_name: str, kernels_name: str | None):
+def bench_side_by_side(profile_name: str, steps: int, kernels_name: str | None) -> None:
+    """The runner's choice on this machine (benchmark/specs/launchers.py: one 1-thread training per
+    core at once): `train` benches in their own processes, one with a thread per core, then one per
+    core at once with one thread each, then the first again; prints the wall time of as many
+    models trained side by side against one after the other."""
+    import re
+    import subprocess
+
+    from benchmark.config import compose
+    from benchmark.cores import usable_cores
+    from benchmark.train.loop import resolve_precision
+
+    import torch
+
+    cores = usable_cores()
+    precision = resolve_precision(compose([f"profile={profile_name}", "model=mile"]).train.precision, torch.device("cpu"))
+    command = [sys.executable, "-m", "benchmark.bench", "train", "--profile", profile_name, "--steps", str(steps),
+               "--precision", precision, *(["--kernels", kernels_name] if kernels_name else [])]
+
+    def rates(threads: int, at_once: int) -> list[float]:
+        jobs = [subprocess.Popen([*command, "--threads", str(threads)], stdout=subprocess.PIPE, text=True)
+                for _ in range(at_once)]
+        outs = [job.communicate()[0] for job in jobs]
+        if any(job.returncode for job in jobs):
+            raise RuntimeError(f"{' '.join(command)} failed")
+        return [float(re.search(r"([\d.]+) it/s", out).group(1)) for out in outs]
+
+    alone = rates(cores, 1) + rates(1, cores) + rates(cores, 1)
+    one, side = (alone[0] + alone[-1]) / 2, alone[1:-1]
+    print(f"side-by-side benchmark, profile {profile_name}, {precision}, {cores} cores, MILE, {steps} iterations each")
+    print(f"  one training, {cores} threads: {alone[0]:.2f} and {alone[-1]:.2f} it/s (before and after)")
+    print(f"  {cores} trainings at once, 1 thread each: " + ", ".join(f"{r:.2f}" for r in side) + f" it/s, "
+          f"together {sum(side):.2f}")
+    print(f"  wall time for {cores} models, at once / one after the other: {one / (cores * min(side)):.2f}x")
+
+
+def _training_setup(profile_name: str, model_name: str, kernels_name: str | None, threads: int | None = None):
     """(config, profile, TrainConfig, model) for a training bench: the kernels chosen, the
-    profile's threads, seed 0, the model in its training layout."""
+    profile's threads (or `threads`), seed 0, the model in its training layout."""
     import torch
 
     from benchmark import kernels
@@ -260,7 +304,7 @@ def _training_setup(profile_name: str, model_name: str, kernels_name: str | None
     cfg = compose([f"profile={profile_name}", f"model={model_name}"])
     profile = profile_from(cfg)
     kernels.use(kernels_name or profile.kernels)
-    tcfg = TrainConfig(**{k: v for k, v in cfg.train.items()})
+    tcfg = TrainConfig(**{**cfg.train, **({"threads": threads} if threads else {})})
     torch.set_num_threads(tcfg.threads)
     torch.manual_seed(0)
     model = kernels.training_layout(kernels_name or profile.kernels, build_model(cfg.model, profile.sensors))
@@ -473,6 +517,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--towns", default="Town01,Town02,Town03,Town04,Town05,Town06")
     ap.add_argument("--precision", default="fp32,bf16", help="train: the precisions to time, alternated (default fp32,bf16)")
     ap.add_argument("--kernels", default=None, choices=KERNELS, help="train: instead of the profile's kernels")
+    ap.add_argument("--threads", type=int, default=None, help="train: torch threads (default: the profile's train.threads)")
+    ap.add_argument("--side-by-side", action="store_true",
+                    help="train: one training per core at once, 1 thread each, against one with every core")
     ap.add_argument("--breakdown", action="store_true",
                     help="train: time and FLOPs of each part of an iteration, and the share of a matmul's rate")
     ap.add_argument("--model", default="mile", help="train --breakdown: the model (mile or a baseline)")
@@ -505,10 +552,15 @@ def main(argv: list[str] | None = None) -> int:
         bad = [p for p in precisions if p not in PRECISIONS]
         if bad:
             ap.error(f"--precision: {bad[0]!r} is not one of {', '.join(PRECISIONS)}")
-        if args.breakdown:
+        if args.threads is not None and args.threads < 1:
+            print(f"error: --threads {args.threads}: a training needs at least 1 thread", file=sys.stderr)
+            return 2
+        if args.side_by_side:
+            bench_side_by_side(args.profile, args.steps or 60, args.kernels)
+        elif args.breakdown:
             bench_breakdown(args.profile, args.model, args.steps or 6, args.kernels)
         else:
-            bench_train(args.profile, args.steps or 20, precisions, args.kernels)
+            bench_train(args.profile, args.steps or 20, precisions, args.kernels, args.threads)
         return 0
     if args.what == "skills":
         bench_skills(args.profile, args.agent, args.checkpoint)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from benchmark import collect, drive, render, run
+from benchmark import bench, collect, drive, render, run
 from benchmark.specs.paths import SPECS_DIR
 from benchmark.train import __main__ as train_cli
 
@@ -38,6 +38,7 @@ CASES = [
     (collect.main, lambda t: ["--profile", "tiny", "--out", str(t / "out" / "data")], "unknown profile"),
     (collect.main, lambda t: ["--profile", "ci", "--workers", "0", "--out", str(t / "out" / "data")], "--workers 0"),
     (render.main, lambda t: ["--town", _bad_town(t), "--out", str(t / "out" / "pictures")], "Bad.yaml: line 3"),
+    (bench.main, lambda t: ["train", "--profile", "ci", "--threads", "0"], "--threads 0"),
     (render.main, lambda t: ["--weather", "Foggy", "--out", str(t / "out" / "pictures")], "unknown weather"),
 ]
 

@@ -17,6 +17,7 @@ from torch.utils.data import Dataset
 
 from benchmark.metrics import BLOCKED_SPEED
 from benchmark.sensors.bev import BACKGROUND
+from benchmark.sensors.suite import DEPTH_STRIDE
 
 # "action" is the expert's label, "executed" what the car was commanded: they differ where the
 # collection perturbed the command, or a learned agent drove (on-policy rounds).
@@ -123,16 +124,21 @@ def hold_at_standstill(action: torch.Tensor, speed: torch.Tensor) -> torch.Tenso
     return out
 
 
-def synthetic_batch(sensors, batch: int, sequence_length: int, seed: int = 0) -> dict[str, torch.Tensor]:
-    """Random tensors of a training batch's shapes and dtypes for these sensors (benchmarks, tests)."""
+def synthetic_batch(sensors, batch: int, sequence_length: int, seed: int = 0,
+                    fields: tuple[str, ...] = FIELDS) -> dict[str, torch.Tensor]:
+    """Random tensors of a training batch's shapes and dtypes for these sensors (benchmarks, tests);
+    with the depth field where `fields` (a model's) lists it."""
     g = torch.Generator().manual_seed(seed)
     B, T = batch, sequence_length
     h, w = sensors.camera.shape
     r, s = sensors.route.size, sensors.bev.size
-    return {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
+    out = {"image": torch.randint(0, 255, (B, T, 3, h, w), generator=g, dtype=torch.uint8),
             "route_map": torch.randint(0, 255, (B, T, r, r), generator=g, dtype=torch.uint8),
             "speed": torch.rand(B, T, 1, generator=g) * 6, "action": torch.rand(B, T, 2, generator=g) * 2 - 1,
             "executed": torch.rand(B, T, 2, generator=g) * 2 - 1,
             "bev": torch.randint(0, 8, (B, T, s, s), generator=g, dtype=torch.uint8),
             "centre": torch.randint(0, 255, (B, T, s, s), generator=g, dtype=torch.uint8),
             "offset": torch.randint(-4, 4, (B, T, 2, s, s), generator=g, dtype=torch.int8)}
+    if DEPTH in fields:
+        out[DEPTH] = (torch.rand(B, T, h // DEPTH_STRIDE, w // DEPTH_STRIDE, generator=g) * 60).half()
+    return out
