@@ -12,9 +12,9 @@ action loss of the frames that leave a stop (`losses.brake_weight` those that br
 `losses.depth` supervises lift-splat's depth head with the camera's depth (it reads the data
 set's depth field, `+data.depth=true`), and `losses.light` adds a head for the ego's own light
 on the latent state; the paper has none of these. The small profile
-trains with four on-policy rounds (their braking labels at standstill held: `on_policy.standstill_hold`)
-and `start_weight` 5 (benchmark/conf/sizes/small/mile.yaml):
-without them MILE small runs red lights.
+trains with four on-policy rounds (their braking labels at standstill held: `on_policy.standstill_hold`),
+`start_weight` 5 and `brake_weight` 5 (benchmark/conf/sizes/small/mile.yaml):
+without them MILE small runs red lights and into braking cars.
 
 `route_to_policy` (our default, docs/deviations.md): the policy reads the route feature r_t beside
 [h, s], and the route encoder learns from the action loss alone (the BEV and the posterior see
