@@ -17,7 +17,6 @@ from torch.utils.data import Dataset
 
 from benchmark.metrics import BLOCKED_SPEED
 from benchmark.sensors.bev import BACKGROUND
-from benchmark.sensors.suite import DEPTH_STRIDE
 
 # "action" is the expert's label, "executed" what the car was commanded: they differ where the
 # collection perturbed the command, or a learned agent drove (on-policy rounds).
@@ -128,6 +127,8 @@ def synthetic_batch(sensors, batch: int, sequence_length: int, seed: int = 0,
                     fields: tuple[str, ...] = FIELDS) -> dict[str, torch.Tensor]:
     """Random tensors of a training batch's shapes and dtypes for these sensors (benchmarks, tests);
     with the depth field where `fields` (a model's) lists it."""
+    from benchmark.sensors.suite import DEPTH_STRIDE  # here: the sensor suite imports the whole world
+
     g = torch.Generator().manual_seed(seed)
     B, T = batch, sequence_length
     h, w = sensors.camera.shape

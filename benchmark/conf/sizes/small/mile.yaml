@@ -2,8 +2,8 @@
 # 300x smaller data set needs to drive (docs/deviations.md): four on-policy rounds after the
 # offline phase (DAgger: MILE drives 32 train-town episodes in recurrent mode, the expert labels),
 # the rounds' braking labels where the student stands held at 0, and the action loss of the frames that
-# leave a stop and of those that brake while moving weighted 5x; and, as the released code, the BEV labels the camera cannot see read as
-# background. So that its BEV draws what the camera sees (docs/deviations.md, "MILE small's camera"): the
+# leave a stop and of those that brake while moving weighted 5x; and, as the released code, the BEV
+# labels the camera cannot see read as background. So that its BEV draws what the camera sees (docs/deviations.md, "MILE small's camera"): the
 # depth head supervised by the camera's depth (the data set's depth field, data/small.yaml), the route kept
 # out of the BEV ResNet (the policy still reads it), the segmentation loss at 1.0, and the first half of
 # the offline steps on single frames.
